@@ -1,0 +1,51 @@
+"""The pure simulator: lattice, shapes, statics LP and structure rules (numpy + HiGHS only).
+
+Importing this package never imports torch, gymnasium, pettingzoo or matplotlib.
+
+Quick example (a hexagon on a single-triangle ground carries its weight 6 on two points)::
+
+    >>> from drystone.sim import Structure, catalogue
+    >>> s = Structure.empty(20, 15).add_ground([(10, 0, 1)])
+    >>> s = s.place_relative(0, 0, catalogue("hexagon"), 0, 0).structure
+    >>> res = s.stability(forces=True)
+    >>> res.stable, res.contact_forces().normal.round(6).tolist()
+    (True, [3.0, 3.0])
+"""
+
+from drystone.sim.actions import FeasiblePlacements, feasible_placements
+from drystone.sim.fileio import (
+    FORMAT,
+    StructureFileError,
+    StructureSpec,
+    build,
+    loads_structure,
+    parse_structure,
+    structure_to_dict,
+    verdict,
+)
+from drystone.sim.physics import (
+    ContactForces,
+    FailurePoint,
+    Physics,
+    StaticsModel,
+    StaticsResult,
+    StaticsSolver,
+    Status,
+)
+from drystone.sim.shapes import BLOCK_NAMES, Shape, ShapeError, catalogue, make_shape, mirrored_name
+from drystone.sim.structure import (
+    Element,
+    Placed,
+    PlacementError,
+    PlacementStatus,
+    Structure,
+    default_solver,
+)
+
+__all__ = [
+    "BLOCK_NAMES", "FORMAT", "ContactForces", "Element", "FailurePoint", "FeasiblePlacements",
+    "Physics", "Placed", "PlacementError", "PlacementStatus", "Shape", "ShapeError", "StaticsModel",
+    "StaticsResult", "StaticsSolver", "Status", "Structure", "StructureFileError", "StructureSpec",
+    "build", "catalogue", "default_solver", "feasible_placements", "loads_structure", "make_shape",
+    "mirrored_name", "parse_structure", "structure_to_dict", "verdict",
+]

@@ -1,0 +1,653 @@
+r"""Statics: the equilibrium linear program of thesis §2.2 (DESIGN.md §3, facts §4).
+
+Units and signs
+---------------
+Side length 1; a block's mass is ``density × number of triangles``; gravity ``g = 1`` points down, so a
+block of mass ``m`` with centroid ``c`` carries the load ``(0, −m)`` at ``c``.  Moments are taken about
+the origin, counter-clockwise positive: the moment of a force ``F`` applied at ``p`` is
+``p_x F_y − p_y F_x``.
+
+Variables (all ≥ 0)
+-------------------
+* Per robot ``n`` (the first ``6 N`` columns): ``Fx+, Fx−, Fy+, Fy−, M+, M−``, applied at the
+  centroid of the block the robot holds.  Bounds ``Fx± ≤ Fx_max``, ``Fy± ≤ Fy_max``, ``M± ≤ M_max``;
+  a robot that holds nothing has all six bounds at 0 and no matrix entries.
+* Per *interface* (a side of a block facing a side of an older block or of a ground; it is owned by
+  the newer block), two contact points ``p1, p2`` on the side, each moved ``kernel/2`` of the side
+  length from its end towards the middle (safety kernel), and at each point three variables
+  ``N, F+, F−``.  The force the support exerts on the owner at that point is
+  ``N n̂ + (F+ − F−) t̂``, with ``n̂`` the support side's outward normal and ``t̂`` its tangent
+  (facts §4.3: for a support side on a down cell ``s = 0: n̂ = (0, 1), t̂ = (1, 0)``;
+  ``s = 1: n̂ = (−√3/2, −½), t̂ = (½, −√3/2)``; ``s = 2: n̂ = (√3/2, −½), t̂ = (½, √3/2)``; both are
+  negated for a side on an up cell).
+
+Constraints
+-----------
+For every block ``b`` three equalities (rows ``3`` per block, in placement order):
+
+    Σ_{interfaces owned by b} F  −  Σ_{interfaces whose support is b} F  +  F_robot  =  (0, m_b)
+    Σ_{owned} p × F  −  Σ_{supported} p × F  +  p_c × F_robot + M_robot          =  m_b · c_b,x
+
+(Newton's third law: the support receives the opposite force; grounds have no rows and absorb
+anything.)  Per contact point one friction row ``F+ + F− − μ N ≤ 0`` with ``μ`` the friction of the
+interface's owner (the newer block).  Objective: minimise the sum of all variables.  The structure
+is **stable exactly when the LP is feasible**; any solver outcome other than optimal or infeasible
+is reported as :attr:`Status.ERROR`, never as stable.
+
+Soft LP (thesis §2.2.8)
+-----------------------
+Every variable gets a mirrored "glue" copy with the opposite equality coefficients, no inequality
+entries, no upper bound and cost ``β = 10⁶``.  The soft LP is always feasible; glue values above
+``1e−3`` are the failure points: tension (a normal force that would need mortar), friction (more
+tangential force than ``μ N``), robot force beyond the limit, robot torque.  It never decides
+stability.
+
+Layout in memory
+----------------
+:class:`StaticsModel` stores the contact columns in compressed-column form in flat append-only arrays
+(:mod:`drystone.sim._buffers`): adding a block appends its rows and columns and never rewrites older
+entries, so branching structures share their arrays.  The robot columns are small and are generated
+from the holds at solve time.  :class:`StaticsSolver` keeps one HiGHS instance in step with the last
+model it solved: when the next model extends it, only the new rows and columns are added and the
+simplex restarts from the previous basis (warm start); releasing or moving a robot only changes
+bounds and the robot's coefficients.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+import highspy
+import numpy as np
+
+from drystone.sim import lattice
+from drystone.sim._buffers import Flat
+from drystone.sim.types import FloatArray, IntArray
+
+GLUE_COST = 1.0e6
+"""Cost β of a glue variable in the soft LP (thesis §2.2.8)."""
+
+GLUE_THRESHOLD = 1.0e-3
+"""A glue value above this is reported as a failure point."""
+
+ROBOT_COLS = 6
+"""Columns per robot: ``Fx+, Fx−, Fy+, Fy−, M+, M−``."""
+
+COLS_PER_INTERFACE = 6
+"""Columns per interface: ``N, F+, F−`` at each of the two contact points."""
+
+EQ_ROWS_PER_BLOCK = 3
+"""Equality rows per block: Σ Fx, Σ Fy, Σ M."""
+
+_INF = highspy.kHighsInf
+
+# Normal and tangent of a support side on a *down* cell, per s (facts §4.3); negate for up cells.
+_DOWN_NORMAL = np.array([[0.0, 1.0], [-lattice.SQRT3_2, -0.5], [lattice.SQRT3_2, -0.5]])
+_DOWN_TANGENT = np.array([[1.0, 0.0], [0.5, -lattice.SQRT3_2], [0.5, lattice.SQRT3_2]])
+
+
+@dataclass(frozen=True)
+class Physics:
+    """Physical parameters of a structure (DESIGN.md §3).
+
+    Attributes:
+        friction: default friction coefficient μ of a block (a block may carry its own).
+        kernel: safety kernel: each contact point is moved ``kernel/2`` side lengths inwards.
+        density: mass per triangle (mass = density × triangles; g = 1).
+        robots: number of robots N.
+        robot_max_force: ``(Fx_max, Fy_max)``: bounds on ``|Fx|`` and ``|Fy|`` of each robot.
+        robot_max_torque: bound on ``|M|`` of each robot (0: robots cannot apply a torque).
+    """
+
+    friction: float = 0.5
+    kernel: float = 0.2
+    density: float = 1.0
+    robots: int = 2
+    robot_max_force: tuple[float, float] = (1000.0, 1000.0)
+    robot_max_torque: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.friction) and self.friction >= 0):
+            raise ValueError(f"friction must be a finite number >= 0, got {self.friction}")
+        if not (0.0 <= self.kernel < 1.0):
+            raise ValueError(f"kernel must be in [0, 1), got {self.kernel}")
+        if not (math.isfinite(self.density) and self.density > 0):
+            raise ValueError(f"density must be a finite number > 0, got {self.density}")
+        if isinstance(self.robots, bool) or not isinstance(self.robots, int) or self.robots < 0:
+            raise ValueError(f"robots must be an integer >= 0, got {self.robots!r}")
+        fx, fy = self.robot_max_force
+        for name, v in (("robot_max_force", fx), ("robot_max_force", fy), ("robot_max_torque", self.robot_max_torque)):
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v}")
+
+
+class Status(str, enum.Enum):
+    """Outcome of a stability check."""
+
+    STABLE = "stable"
+    UNSTABLE = "unstable"
+    ERROR = "error"
+
+
+class ColumnKind(enum.IntEnum):
+    """What a contact column is."""
+
+    NORMAL = 0
+    FRICTION_PLUS = 1
+    FRICTION_MINUS = 2
+
+
+def contact_geometry(support_sides: IntArray, kernel: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Contact frames of interfaces given by their support sides ``[q, 4]``.
+
+    Returns:
+        normals ``[q, 2]`` (from the support into the owner), tangents ``[q, 2]`` and contact
+        points ``[q, 2, 2]`` (``p1, p2``: the side's ends, in its up-cell representation, moved
+        ``kernel/2`` towards the middle).
+    """
+    sides = np.asarray(support_sides, dtype=np.int64).reshape(-1, 4)
+    sign = np.where(sides[:, 2] == 1, 1.0, -1.0)[:, None]
+    normals = _DOWN_NORMAL[sides[:, 3]] * sign
+    tangents = _DOWN_TANGENT[sides[:, 3]] * sign
+    up = np.where((sides[:, 2] == 0)[:, None], sides, lattice.side_neighbour(sides))
+    ends = lattice.side_endpoints(up)
+    a, b = ends[:, 0], ends[:, 1]
+    h = 0.5 * kernel
+    points = np.stack([a + h * (b - a), b - h * (b - a)], axis=1)
+    return normals, tangents, points
+
+
+class StaticsModel:
+    """The contact part of a structure's LP, in flat append-only arrays (immutable; cheap to branch).
+
+    Columns are the interface variables in creation order (6 per interface); rows are, per block in
+    placement order, its 3 equalities followed by the 2 friction rows of each interface it owns.
+    Use :meth:`add_block` to get the model of the structure with one more block.
+    """
+
+    __slots__ = (
+        "n_blocks", "n_interfaces", "n_cols", "n_rows", "nnz",
+        "col_start", "row_index", "value", "row_lower", "row_upper",
+        "block_row", "block_mass", "block_centroid",
+        "iface_block", "iface_support", "iface_support_block", "iface_normal", "iface_tangent",
+        "iface_points",
+    )
+
+    def __init__(self) -> None:
+        self.n_blocks = 0
+        self.n_interfaces = 0
+        self.n_cols = 0
+        self.n_rows = 0
+        self.nnz = 0
+        self.col_start = Flat.empty(np.int32)
+        self.row_index = Flat.empty(np.int32, capacity=512)
+        self.value = Flat.empty(np.float64, capacity=512)
+        self.row_lower = Flat.empty(np.float64)
+        self.row_upper = Flat.empty(np.float64)
+        self.block_row = Flat.empty(np.int32)
+        self.block_mass = Flat.empty(np.float64)
+        self.block_centroid = Flat.empty(np.float64, (2,))
+        self.iface_block = Flat.empty(np.int32)
+        self.iface_support = Flat.empty(np.int32)
+        self.iface_support_block = Flat.empty(np.int32)
+        self.iface_normal = Flat.empty(np.float64, (2,))
+        self.iface_tangent = Flat.empty(np.float64, (2,))
+        self.iface_points = Flat.empty(np.float64, (2, 2))
+
+    def _copy(self) -> StaticsModel:
+        new = StaticsModel.__new__(StaticsModel)
+        for name in StaticsModel.__slots__:
+            setattr(new, name, getattr(self, name))
+        return new
+
+    def lineage(self) -> tuple[int, ...]:
+        """Identities of the underlying buffers; equal lineages mean one model extends the other."""
+        return (
+            self.col_start.store_id, self.row_index.store_id, self.value.store_id,
+            self.row_lower.store_id, self.block_row.store_id,
+        )
+
+    def add_block(
+        self,
+        mass: float,
+        centroid: FloatArray,
+        friction: float,
+        support_sides: IntArray,
+        support_elements: IntArray,
+        support_blocks: IntArray,
+        kernel: float,
+    ) -> StaticsModel:
+        """The model with one more block (this model is unchanged).
+
+        Args:
+            mass: the block's mass (weight, g = 1).
+            centroid: ``[2]`` its centre of mass.
+            friction: μ of its interfaces.
+            support_sides: ``[q, 4]`` the support-side of each interface the block owns.
+            support_elements: ``[q]`` element id of each support (grounds first, then blocks).
+            support_blocks: ``[q]`` block index of each support, ``-1`` for a ground.
+            kernel: safety kernel.
+        """
+        q = len(support_sides)
+        b = self.n_blocks
+        r0 = self.n_rows
+        normals, tangents, points = contact_geometry(support_sides, kernel)
+        # Direction of each column: [q, 2 corners, 3 kinds, 2]
+        dirs = np.stack([normals, tangents, -tangents], axis=1)[:, None, :, :].repeat(2, axis=1)
+        pts = points[:, :, None, :].repeat(3, axis=2)
+        moment = pts[..., 0] * dirs[..., 1] - pts[..., 1] * dirs[..., 0]
+        own = np.stack([dirs[..., 0], dirs[..., 1], moment], axis=-1).reshape(q * 6, 3)
+        fric_coef = np.tile(np.array([-friction, 1.0, 1.0]), q * 2)
+        fric_row = r0 + EQ_ROWS_PER_BLOCK + np.repeat(np.arange(2 * q), 3)
+        sup_block = np.asarray(support_blocks, dtype=np.int64).repeat(6)
+        has_sup = sup_block >= 0
+        counts = np.where(has_sup, 7, 4)
+        starts = self.nnz + np.concatenate([[0], np.cumsum(counts)[:-1]])
+        idx = np.empty(int(counts.sum()), dtype=np.int32)
+        val = np.empty(len(idx), dtype=np.float64)
+        block_row = self.block_row.array
+        pos = 0
+        for c in range(q * 6):
+            if has_sup[c]:
+                rs = int(block_row[sup_block[c]])
+                idx[pos : pos + 3] = (rs, rs + 1, rs + 2)
+                val[pos : pos + 3] = -own[c]
+                pos += 3
+            idx[pos : pos + 4] = (r0, r0 + 1, r0 + 2, fric_row[c])
+            val[pos : pos + 3] = own[c]
+            val[pos + 3] = fric_coef[c]
+            pos += 4
+        new = self._copy()
+        n_rows_new = EQ_ROWS_PER_BLOCK + 2 * q
+        rhs = np.array([0.0, mass, mass * float(centroid[0])])
+        new.row_lower = self.row_lower.extend(np.concatenate([rhs, np.full(2 * q, -_INF)]))
+        new.row_upper = self.row_upper.extend(np.concatenate([rhs, np.zeros(2 * q)]))
+        new.col_start = self.col_start.extend(starts.astype(np.int32))
+        new.row_index = self.row_index.extend(idx)
+        new.value = self.value.extend(val)
+        new.block_row = self.block_row.extend([r0])
+        new.block_mass = self.block_mass.extend([mass])
+        new.block_centroid = self.block_centroid.extend(np.asarray(centroid, dtype=np.float64)[None])
+        new.iface_block = self.iface_block.extend(np.full(q, b))
+        new.iface_support = self.iface_support.extend(support_elements)
+        new.iface_support_block = self.iface_support_block.extend(support_blocks)
+        new.iface_normal = self.iface_normal.extend(normals)
+        new.iface_tangent = self.iface_tangent.extend(tangents)
+        new.iface_points = self.iface_points.extend(points)
+        new.n_blocks = b + 1
+        new.n_interfaces = self.n_interfaces + q
+        new.n_cols = self.n_cols + 6 * q
+        new.n_rows = r0 + n_rows_new
+        new.nnz = self.nnz + len(idx)
+        return new
+
+    def robot_entries(self, block: int) -> tuple[IntArray, FloatArray, IntArray]:
+        """Matrix entries of a robot holding ``block``: rows ``[10]``, values ``[10]``, and the
+        local column (0..5) of each entry, for ``Fx+, Fx−, Fy+, Fy−, M+, M−`` at its centroid."""
+        r = int(self.block_row.array[block])
+        cx, cy = (float(v) for v in self.block_centroid.array[block])
+        rows = np.array([r, r + 2, r, r + 2, r + 1, r + 2, r + 1, r + 2, r + 2, r + 2], dtype=np.int32)
+        vals = np.array([1.0, -cy, -1.0, cy, 1.0, cx, -1.0, -cx, 1.0, -1.0])
+        cols = np.array([0, 0, 1, 1, 2, 2, 3, 3, 4, 5], dtype=np.int32)
+        return rows, vals, cols
+
+    def full_matrix(self, holds: tuple[int, ...]) -> tuple[IntArray, IntArray, FloatArray]:
+        """CSC arrays ``(start [n_cols_total], index, value)`` of the whole LP: robots first."""
+        starts: list[int] = []
+        idx: list[IntArray] = []
+        val: list[FloatArray] = []
+        nnz = 0
+        for block in holds:
+            if block < 0:
+                starts.extend([nnz] * ROBOT_COLS)
+                continue
+            rows, vals, cols = self.robot_entries(block)
+            for c in range(ROBOT_COLS):
+                starts.append(nnz)
+                sel = cols == c
+                idx.append(rows[sel])
+                val.append(vals[sel])
+                nnz += int(sel.sum())
+        start = np.concatenate([np.asarray(starts, dtype=np.int32), self.col_start.array + nnz])
+        index = np.concatenate([*idx, self.row_index.array]).astype(np.int32, copy=False)
+        value = np.concatenate([*val, self.value.array])
+        return start.astype(np.int32, copy=False), index, value
+
+
+def robot_bounds(holds: tuple[int, ...], physics: Physics) -> FloatArray:
+    """Upper bounds ``[6 N]`` of the robot columns (0 for a robot that holds nothing)."""
+    fx, fy = physics.robot_max_force
+    per = np.array([fx, fx, fy, fy, physics.robot_max_torque, physics.robot_max_torque])
+    ub = np.zeros((len(holds), ROBOT_COLS))
+    for n, block in enumerate(holds):
+        if block >= 0:
+            ub[n] = per
+    return ub.reshape(-1)
+
+
+@dataclass(frozen=True)
+class ContactForces:
+    """Forces at every contact point of a solved structure (``c = 2 × interfaces`` points).
+
+    Attributes:
+        block: ``[c]`` owner block (the newer one) of the interface of each point.
+        support: ``[c]`` element id of the support (grounds first, then blocks).
+        interface: ``[c]`` interface index.
+        point: ``[c, 2]`` application point.
+        normal: ``[c]`` normal force ``N ≥ 0`` (compression).
+        friction: ``[c]`` signed friction ``F+ − F−`` along the tangent.
+        direction_normal, direction_tangent: ``[c, 2]`` unit vectors ``n̂`` and ``t̂``.
+        force: ``[c, 2]`` force exerted by the support on the owner, ``N n̂ + (F+ − F−) t̂``.
+    """
+
+    block: IntArray
+    support: IntArray
+    interface: IntArray
+    point: FloatArray
+    normal: FloatArray
+    friction: FloatArray
+    direction_normal: FloatArray
+    direction_tangent: FloatArray
+    force: FloatArray
+
+
+@dataclass(frozen=True)
+class FailurePoint:
+    """A failure point named by the soft LP.
+
+    Attributes:
+        block: block index where the failure acts (the interface's owner, or the held block).
+        point: ``(x, y)`` where it acts (contact point, or the held block's centroid).
+        kind: ``"tension"`` (needs glue: the contact would have to pull), ``"friction"`` (more
+            tangential force than ``μ N``), ``"robot_force"`` (more than the robot's force limit),
+            or ``"robot_torque"`` (a torque the robot cannot apply).
+        amount: size of the missing force (or torque).
+        support: element id of the support for contact failures, ``-1`` otherwise.
+        robot: robot index for robot failures, ``-1`` otherwise.
+    """
+
+    block: int
+    point: tuple[float, float]
+    kind: str
+    amount: float
+    support: int = -1
+    robot: int = -1
+
+
+@dataclass(frozen=True)
+class StaticsResult:
+    """The verdict of a stability check, with the forces when the LP was solved.
+
+    Attributes:
+        status: :class:`Status`; ``STABLE`` exactly when the LP is feasible.
+        message: solver status text (explains an ``ERROR``).
+        holds: block held by each robot (``-1``: none) in this check.
+        robot_values: ``[N, 6]`` robot variables ``Fx+, Fx−, Fy+, Fy−, M+, M−`` (None unless solved
+            with forces requested and stable).
+        contact_values: ``[6 × interfaces]`` contact variables (same condition).
+        objective: LP objective (sum of all variables) when stable.
+    """
+
+    status: Status
+    message: str
+    holds: tuple[int, ...]
+    model: StaticsModel = field(repr=False)
+    robot_values: FloatArray | None = field(default=None, repr=False)
+    contact_values: FloatArray | None = field(default=None, repr=False)
+    objective: float | None = None
+
+    @property
+    def stable(self) -> bool:
+        """True exactly when the LP was feasible."""
+        return self.status is Status.STABLE
+
+    def _need(self) -> tuple[FloatArray, FloatArray]:
+        if self.robot_values is None or self.contact_values is None:
+            raise ValueError("no forces in this result: it is not stable or forces were not requested")
+        return self.robot_values, self.contact_values
+
+    def robot_force(self, robot: int) -> tuple[float, float]:
+        """``(Fx, Fy)`` the robot applies to the block it holds."""
+        rv, _ = self._need()
+        v = rv[robot]
+        return float(v[0] - v[1]), float(v[2] - v[3])
+
+    def robot_torque(self, robot: int) -> float:
+        """Torque ``M`` the robot applies (counter-clockwise positive)."""
+        rv, _ = self._need()
+        return float(rv[robot, 4] - rv[robot, 5])
+
+    def contact_forces(self) -> ContactForces:
+        """Every contact point's normal and friction force (see :class:`ContactForces`)."""
+        _, cv = self._need()
+        m = self.model
+        v = cv.reshape(-1, 2, 3)  # [interfaces, corner, (N, F+, F−)]
+        normal = v[..., 0].reshape(-1)
+        friction = (v[..., 1] - v[..., 2]).reshape(-1)
+        n_hat = np.repeat(m.iface_normal.array, 2, axis=0)
+        t_hat = np.repeat(m.iface_tangent.array, 2, axis=0)
+        return ContactForces(
+            block=np.repeat(m.iface_block.array, 2).astype(np.int64),
+            support=np.repeat(m.iface_support.array, 2).astype(np.int64),
+            interface=np.repeat(np.arange(m.n_interfaces), 2),
+            point=m.iface_points.array.reshape(-1, 2).copy(),
+            normal=normal,
+            friction=friction,
+            direction_normal=n_hat,
+            direction_tangent=t_hat,
+            force=normal[:, None] * n_hat + friction[:, None] * t_hat,
+        )
+
+
+try:  # the raw binding: no banner on stdout, no callback machinery
+    from highspy._core import _Highs as _HighsCore
+except ImportError:  # pragma: no cover - other highspy layouts
+    _HighsCore = highspy.Highs
+
+
+def _new_highs() -> highspy.Highs:
+    h = _HighsCore()
+    h.setOptionValue("output_flag", False)
+    return h
+
+
+_MODEL_STATUS = highspy.HighsModelStatus
+
+
+class StaticsSolver:
+    """Solves structure LPs with HiGHS, warm-starting from the previous solve when it can.
+
+    One solver keeps one HiGHS instance; it is not thread-safe (use one per thread).  The solver holds
+    no state that matters for correctness: any model can be solved at any time; a model that extends
+    the previously solved one (same lineage, more blocks) only costs the added rows and columns.
+    """
+
+    def __init__(self) -> None:
+        self._h = _new_highs()
+        self._model: StaticsModel | None = None
+        self._lineage: tuple[int, ...] = ()
+        self._holds: tuple[int, ...] = ()
+        self._bounds: FloatArray | None = None
+        self.cold_loads = 0
+        """Number of full model loads (diagnostics)."""
+        self.solves = 0
+        """Number of LP solves (diagnostics)."""
+
+    def _load_cold(self, model: StaticsModel, holds: tuple[int, ...], ub: FloatArray) -> None:
+        start, index, value = model.full_matrix(holds)
+        n_cols = len(start)
+        lower = np.zeros(n_cols)
+        upper = np.concatenate([ub, np.full(model.n_cols, _INF)])
+        st = self._h.passModel(
+            n_cols, model.n_rows, len(index), 1, 1, 0.0,
+            np.ones(n_cols), lower, upper,
+            np.ascontiguousarray(model.row_lower.array), np.ascontiguousarray(model.row_upper.array),
+            start, index, value, np.zeros(n_cols, dtype=np.int32),
+        )
+        if st == highspy.HighsStatus.kError:
+            raise RuntimeError("HiGHS rejected the structure LP (internal error)")
+        self.cold_loads += 1
+
+    def _extend(self, old: StaticsModel, model: StaticsModel) -> None:
+        h = self._h
+        n_new_rows = model.n_rows - old.n_rows
+        if n_new_rows:
+            h.addRows(
+                n_new_rows,
+                np.ascontiguousarray(model.row_lower.array[old.n_rows :]),
+                np.ascontiguousarray(model.row_upper.array[old.n_rows :]),
+                0, np.empty(0, dtype=np.int32), np.empty(0, dtype=np.int32), np.empty(0),
+            )
+        n_new_cols = model.n_cols - old.n_cols
+        if n_new_cols:
+            base = old.nnz
+            start = model.col_start.array[old.n_cols :] - base
+            h.addCols(
+                n_new_cols, np.ones(n_new_cols), np.zeros(n_new_cols), np.full(n_new_cols, _INF),
+                model.nnz - base, start.astype(np.int32),
+                np.ascontiguousarray(model.row_index.array[base:]),
+                np.ascontiguousarray(model.value.array[base:]),
+            )
+
+    def _set_robot(self, model: StaticsModel, robot: int, old_block: int, new_block: int) -> None:
+        h = self._h
+        base = robot * ROBOT_COLS
+        if old_block >= 0:
+            rows, _, cols = model.robot_entries(old_block)
+            for r, c in zip(rows.tolist(), cols.tolist()):
+                h.changeCoeff(r, base + c, 0.0)
+        if new_block >= 0:
+            rows, vals, cols = model.robot_entries(new_block)
+            for r, v, c in zip(rows.tolist(), vals.tolist(), cols.tolist()):
+                h.changeCoeff(r, base + c, v)
+
+    def solve(
+        self, model: StaticsModel, holds: tuple[int, ...], physics: Physics, forces: bool = False
+    ) -> StaticsResult:
+        """Check the stability of ``model`` with robot ``n`` holding block ``holds[n]`` (-1: none).
+
+        Args:
+            forces: also return every variable's value (needed for forces, costs a copy).
+        """
+        if model.n_rows == 0:
+            n = len(holds)
+            return StaticsResult(
+                Status.STABLE, "no blocks", holds, model,
+                np.zeros((n, ROBOT_COLS)) if forces else None,
+                np.zeros(0) if forces else None, 0.0,
+            )
+        ub = robot_bounds(holds, physics)
+        old = self._model
+        same_robots = old is not None and len(self._holds) == len(holds)
+        if (
+            same_robots
+            and old is not None
+            and old.n_blocks <= model.n_blocks
+            and self._lineage == model.lineage()
+        ):
+            self._extend(old, model)
+            for n, (was, now) in enumerate(zip(self._holds, holds)):
+                if was != now:
+                    self._set_robot(model, n, was, now)
+            assert self._bounds is not None
+            if not np.array_equal(self._bounds, ub):
+                cols = np.arange(len(ub), dtype=np.int32)
+                self._h.changeColsBounds(len(ub), cols, np.zeros(len(ub)), ub)
+        else:
+            self._load_cold(model, holds, ub)
+        self._model = model
+        self._lineage = model.lineage()
+        self._holds = holds
+        self._bounds = ub
+        return self._run(model, holds, forces)
+
+    def _run(self, model: StaticsModel, holds: tuple[int, ...], forces: bool) -> StaticsResult:
+        h = self._h
+        h.run()
+        self.solves += 1
+        status = h.getModelStatus()
+        if status == _MODEL_STATUS.kOptimal:
+            if not forces:
+                return StaticsResult(Status.STABLE, "optimal", holds, model)
+            x = np.asarray(h.getSolution().col_value)
+            nr = len(holds) * ROBOT_COLS
+            return StaticsResult(
+                Status.STABLE, "optimal", holds, model,
+                x[:nr].reshape(len(holds), ROBOT_COLS), x[nr:], float(x.sum()),
+            )
+        if status in (_MODEL_STATUS.kInfeasible, _MODEL_STATUS.kUnboundedOrInfeasible):
+            # The objective is a sum of non-negative variables, so the LP cannot be unbounded:
+            # "unbounded or infeasible" from presolve means infeasible.
+            return StaticsResult(Status.UNSTABLE, h.modelStatusToString(status), holds, model)
+        # Anything else (time/iteration limit, numerical trouble): an explicit error, and the next
+        # solve starts cold.
+        self._model = None
+        self._lineage = ()
+        return StaticsResult(Status.ERROR, h.modelStatusToString(status), holds, model)
+
+    def failure_points(
+        self, model: StaticsModel, holds: tuple[int, ...], physics: Physics
+    ) -> list[FailurePoint]:
+        """Failure points of the soft LP (thesis §2.2.8); empty for a stable structure.
+
+        Raises:
+            RuntimeError: if HiGHS does not solve the soft LP (it is always feasible).
+        """
+        if model.n_rows == 0:
+            return []
+        start, index, value = model.full_matrix(holds)
+        n = len(start)
+        nnz = len(index)
+        ub = np.concatenate([robot_bounds(holds, physics), np.full(model.n_cols, _INF)])
+        # Glue copies: the same columns negated, without the friction-row entries.
+        counts = np.diff(np.append(start, nnz))
+        owner = np.repeat(np.arange(n), counts)
+        rows_lo = model.row_lower.array
+        is_eq = np.isfinite(rows_lo)[index]
+        g_index = index[is_eq]
+        g_value = -value[is_eq]
+        g_owner = owner[is_eq]
+        g_counts = np.bincount(g_owner, minlength=n)
+        g_start = nnz + np.concatenate([[0], np.cumsum(g_counts)[:-1]])
+        all_start = np.concatenate([start, g_start]).astype(np.int32)
+        all_index = np.concatenate([index, g_index]).astype(np.int32)
+        all_value = np.concatenate([value, g_value])
+        h = _new_highs()
+        h.passModel(
+            2 * n, model.n_rows, len(all_index), 1, 1, 0.0,
+            np.concatenate([np.ones(n), np.full(n, GLUE_COST)]),
+            np.zeros(2 * n), np.concatenate([ub, np.full(n, _INF)]),
+            np.ascontiguousarray(rows_lo), np.ascontiguousarray(model.row_upper.array),
+            all_start, all_index, all_value, np.zeros(2 * n, dtype=np.int32),
+        )
+        h.run()
+        if h.getModelStatus() != _MODEL_STATUS.kOptimal:
+            raise RuntimeError(
+                f"the soft LP was not solved ({h.modelStatusToString(h.getModelStatus())})"
+            )
+        y = np.asarray(h.getSolution().col_value)[n:]
+        out: list[FailurePoint] = []
+        nr = len(holds) * ROBOT_COLS
+        for c in np.flatnonzero(y > GLUE_THRESHOLD).tolist():
+            amount = float(y[c])
+            if c < nr:
+                robot, local = divmod(c, ROBOT_COLS)
+                block = holds[robot]
+                cx, cy = (float(v) for v in model.block_centroid.array[block])
+                kind = "robot_torque" if local >= 4 else "robot_force"
+                out.append(FailurePoint(block, (cx, cy), kind, amount, robot=robot))
+            else:
+                j = c - nr
+                iface, rest = divmod(j, COLS_PER_INTERFACE)
+                corner, kind_i = divmod(rest, 3)
+                px, py = (float(v) for v in model.iface_points.array[iface, corner])
+                kind = "tension" if kind_i == ColumnKind.NORMAL else "friction"
+                out.append(
+                    FailurePoint(
+                        int(model.iface_block.array[iface]), (px, py), kind, amount,
+                        support=int(model.iface_support.array[iface]),
+                    )
+                )
+        return out
