@@ -51,7 +51,7 @@ class Flat:
         store = self._store
         end = self.n + k
         if store.used != self.n or end > len(store.data):
-            cap = max(2 * len(store.data), end, 16)
+            cap = max(2 * end, 16)
             data = np.empty((cap, *store.data.shape[1:]), dtype=store.data.dtype)
             data[: self.n] = store.data[: self.n]
             store = _Store(data, self.n)

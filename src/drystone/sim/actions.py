@@ -62,8 +62,38 @@ def placement_table(support: Shape, new: Shape) -> PlacementTable:
 
 
 @dataclass(frozen=True)
+class _CombinedTable:
+    """Placements of every shape of a tuple against one support shape, with the cells they cover."""
+
+    shape: IntArray  # [C] index into the shapes tuple
+    k: IntArray
+    support_side: IntArray
+    new_side: IntArray
+    delta: IntArray  # [C, 2]
+    cells: IntArray  # [C, max_cells, 3] covered cells relative to the support offset (padded)
+
+
+@lru_cache(maxsize=1024)
+def _combined_table(support: Shape, shapes: tuple[Shape, ...]) -> _CombinedTable:
+    width = max(s.n_cells for s in shapes)
+    parts = []
+    for t, new in enumerate(shapes):
+        table = placement_table(support, new)
+        c = len(table.k)
+        if c == 0:
+            continue
+        padded = np.concatenate([new.cells, np.repeat(new.cells[:1], width - new.n_cells, axis=0)])
+        cells = padded[None, :, :] + np.concatenate([table.delta, np.zeros((c, 1), np.int64)], axis=1)[:, None, :]
+        parts.append((np.full(c, t), table.k, table.support_side, table.new_side, table.delta, cells))
+    if not parts:
+        z = np.zeros(0, dtype=np.int64)
+        return _CombinedTable(z, z, z, z, np.zeros((0, 2), np.int64), np.zeros((0, width, 3), np.int64))
+    return _CombinedTable(*(np.concatenate([p[i] for p in parts]) for i in range(6)))
+
+
+@dataclass(frozen=True)
 class FeasiblePlacements:
-    """Candidate placements (``n`` of them), grouped by new shape, then support, then k, j, i.
+    """Candidate placements (``n`` of them), ordered by support element, then new shape, k, j, i.
 
     Attributes:
         support: ``[n]`` element id of the support (grounds first, then blocks).
@@ -99,47 +129,38 @@ def feasible_placements(
         supports: element ids allowed as support (default: every ground and block, "any support").
         remove_colliding: keep only placements that fit (inside the grid, no overlap).
     """
+    shapes = tuple(shapes)
+    elements = structure.elements
     if supports is None:
-        supports = range(len(structure.elements))
+        supports = range(len(elements))
     groups: dict[int, tuple[Shape, list[int]]] = {}
     for e in supports:
-        el = structure.elements[e]
+        el = elements[e]
         groups.setdefault(id(el.shape), (el.shape, []))[1].append(e)
-    cols: dict[str, list[IntArray]] = {n: [] for n in ("support", "shape", "k", "j", "i", "offset", "fits")}
-    for t, new in enumerate(shapes):
-        offs, metas = [], []
-        for sup_shape, elems in groups.values():
-            table = placement_table(sup_shape, new)
-            c = len(table.k)
-            if c == 0:
-                continue
-            base = np.array([structure.elements[e].offset for e in elems], dtype=np.int64)
-            offs.append((base[:, None, :] + table.delta[None, :, :]).reshape(-1, 2))
-            m = len(elems)
-            metas.append(
-                (
-                    np.repeat(np.asarray(elems, dtype=np.int64), c),
-                    np.tile(table.k, m), np.tile(table.support_side, m), np.tile(table.new_side, m),
-                )
-            )
-        if not offs:
+    out: list[tuple[IntArray, ...]] = []
+    for sup_shape, elems in groups.values():
+        table = _combined_table(sup_shape, shapes)
+        c = len(table.k)
+        if c == 0:
             continue
-        off = np.concatenate(offs)
-        cells = new.cells[None, :, :] + np.concatenate([off, np.zeros((len(off), 1), np.int64)], axis=1)[:, None, :]
-        fits = structure.cells_fit(cells)
-        keep = fits if remove_colliding else np.ones(len(off), dtype=bool)
-        cols["support"].append(np.concatenate([mt[0] for mt in metas])[keep])
-        cols["k"].append(np.concatenate([mt[1] for mt in metas])[keep])
-        cols["j"].append(np.concatenate([mt[2] for mt in metas])[keep])
-        cols["i"].append(np.concatenate([mt[3] for mt in metas])[keep])
-        cols["shape"].append(np.full(int(keep.sum()), t, dtype=np.int64))
-        cols["offset"].append(off[keep])
-        cols["fits"].append(fits[keep])
-
-    def cat(name: str, shape: tuple[int, ...] = (0,), dtype: type = np.int64) -> np.ndarray:
-        return np.concatenate(cols[name]) if cols[name] else np.zeros(shape, dtype=dtype)
-
-    return FeasiblePlacements(
-        cat("support"), cat("shape"), cat("k"), cat("j"), cat("i"),
-        cat("offset", (0, 2)), cat("fits", (0,), bool),
-    )
+        base = np.array([elements[e].offset for e in elems], dtype=np.int64)  # [m, 2]
+        m = len(elems)
+        shift = np.zeros((m, 1, 1, 3), dtype=np.int64)
+        shift[:, 0, 0, :2] = base
+        fits = structure.cells_fit(table.cells[None] + shift).reshape(-1)  # [m * c]
+        idx = np.flatnonzero(fits) if remove_colliding else np.arange(m * c)
+        row, col = np.divmod(idx, c)
+        out.append(
+            (
+                np.asarray(elems, dtype=np.int64)[row], table.shape[col], table.k[col],
+                table.support_side[col], table.new_side[col], base[row] + table.delta[col], fits[idx],
+            )
+        )
+    if not out:
+        z = np.zeros(0, dtype=np.int64)
+        return FeasiblePlacements(z, z, z, z, z, np.zeros((0, 2), np.int64), np.zeros(0, dtype=bool))
+    cols = [np.concatenate([o[i] for o in out]) for i in range(7)]
+    if len(out) > 1:
+        order = np.argsort(cols[0], kind="stable")
+        cols = [c[order] for c in cols]
+    return FeasiblePlacements(*cols)

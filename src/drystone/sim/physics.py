@@ -450,6 +450,9 @@ except ImportError:  # pragma: no cover - other highspy layouts
 def _new_highs() -> highspy.Highs:
     h = _HighsCore()
     h.setOptionValue("output_flag", False)
+    # Presolve discards the previous basis (no warm start) and costs more than it saves on these
+    # small LPs: measured 1.0 ms instead of 3.0 ms for a warm 30-block check (docs/performance.md).
+    h.setOptionValue("presolve", "off")
     return h
 
 
@@ -538,6 +541,12 @@ class StaticsSolver:
                 np.zeros((n, ROBOT_COLS)) if forces else None,
                 np.zeros(0) if forces else None, 0.0,
             )
+        self.load(model, holds, physics)
+        return self._run(model, holds, forces)
+
+    def load(self, model: StaticsModel, holds: tuple[int, ...], physics: Physics) -> None:
+        """Bring the HiGHS instance to the LP of ``model`` with ``holds`` without solving it:
+        incrementally when ``model`` extends the last loaded model, else from scratch."""
         ub = robot_bounds(holds, physics)
         old = self._model
         same_robots = old is not None and len(self._holds) == len(holds)
@@ -561,7 +570,10 @@ class StaticsSolver:
         self._lineage = model.lineage()
         self._holds = holds
         self._bounds = ub
-        return self._run(model, holds, forces)
+
+    def run_loaded(self) -> None:
+        """Solve the loaded LP (the bare HiGHS call; benchmarks time it)."""
+        self._h.run()
 
     def _run(self, model: StaticsModel, holds: tuple[int, ...], forces: bool) -> StaticsResult:
         h = self._h
