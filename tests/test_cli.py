@@ -218,6 +218,7 @@ MALFORMED = [
     ("grid-one-number", _set(("grid",), [15]), "grid"),
     ("grid-zero", _set(("grid",), [0, 10]), "grid"),
     ("grid-string", _set(("grid",), "15x10"), "grid"),
+    ("grid-huge", _set(("grid",), [10**30, 10]), "grid"),
     ("unknown-top-key", _set(("extra",), 1), "'extra'"),
     ("unknown-physics-key", _set(("physics", "gravity"), 9.81), "'gravity'"),
     ("physics-friction-string", _set(("physics", "friction"), "0.5"), "physics.friction"),
@@ -443,17 +444,14 @@ def test_check_help_documents_the_format() -> None:
 # --------------------------------------------------------------------------- known bugs (see the report)
 
 
-@pytest.mark.xfail(strict=True, raises=RuntimeError,
-                   reason="soft LP infeasible for a block with no contact: check crashes instead of a verdict")
 def test_unsupported_block_is_an_unstable_verdict(capsys, tmp_path) -> None:
     doc = valid_doc()
     doc["blocks"] = [{"shape": "hexagon", "cells": shifted(HEX, dy=4)}]  # floats in the air, not held
     v = check_json(capsys, write(tmp_path, doc))
     assert (v["collision"], v["out_of_bounds"], v["stable"]) == (False, False, False)
+    assert [(f["block"], f["kind"]) for f in v["failure_points"]] == [(0, "unsupported")]
 
 
-@pytest.mark.xfail(strict=True, raises=OverflowError,
-                   reason="an integer too large for a float/int64 escapes as OverflowError, not exit 2")
 @pytest.mark.parametrize("change", [_set(("physics", "friction"), 10**400),
                                     _set(("blocks", 0, "cells", 0), [10**30, 0, 0])],
                          ids=["huge-friction", "huge-cell"])

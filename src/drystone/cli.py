@@ -34,7 +34,7 @@ Verdict (--json prints one object per file; several files give JSON Lines with a
    "stable": bool | null,      (LP feasible with the holds in the file; null on collision/out of bounds)
    "connected": bool | null,   (all grounds joined through blocks; corner contact counts)
    "robots": [{"robot": n, "block": i, "force": [fx, fy], "torque": m}, ...],
-   "failure_points": [{"block": i, "point": [x, y], "kind": "tension|friction|robot_force|robot_torque",
+   "failure_points": [{"block": i, "point": [x, y], "kind": "tension|friction|robot_force|robot_torque|unsupported",
                        "amount": a}, ...]}   (soft LP, only for an unstable structure)
 
 Exit status: 0 when every file is well-formed (an unstable or colliding structure is a verdict,

@@ -72,8 +72,20 @@ def _is_int(v: object) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
+MAX_GRID = 2048
+"""Largest accepted grid width or height."""
+
+MAX_COORD = 1_000_000
+"""Largest accepted absolute cell coordinate."""
+
+
 def _is_num(v: object) -> bool:
-    return (isinstance(v, (int, float)) and not isinstance(v, bool)) and math.isfinite(float(v))
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        return False
+    try:
+        return math.isfinite(float(v))
+    except OverflowError:
+        return False
 
 
 def _cells(v: object, where: str) -> tuple[Cell, ...]:
@@ -83,6 +95,8 @@ def _cells(v: object, where: str) -> tuple[Cell, ...]:
     for c in v:
         if not (isinstance(c, list) and len(c) == 3 and all(_is_int(a) for a in c)):
             raise StructureFileError(f"{where}: cell {json.dumps(c)} is not an [x, y, r] integer triple")
+        if abs(c[0]) > MAX_COORD or abs(c[1]) > MAX_COORD:
+            raise StructureFileError(f"{where}: cell {json.dumps(c)} is too far out (|x|, |y| <= {MAX_COORD})")
         if c[2] not in (0, 1):
             raise StructureFileError(f"{where}: cell {json.dumps(c)} has r={c[2]}; r must be 0 (up) or 1 (down)")
         out.append((c[0], c[1], c[2]))
@@ -143,8 +157,10 @@ def parse_structure(data: object) -> StructureSpec:
         raise StructureFileError(f"'format' must be {FORMAT!r}, got {json.dumps(data.get('format'))}")
     _unknown(data, _TOP_KEYS, "structure")
     grid = data.get("grid")
-    if not (isinstance(grid, list) and len(grid) == 2 and all(_is_int(a) and a > 0 for a in grid)):
-        raise StructureFileError(f"'grid' must be [W, H] with positive integers, got {json.dumps(grid)}")
+    if not (isinstance(grid, list) and len(grid) == 2 and all(_is_int(a) and 0 < a <= MAX_GRID for a in grid)):
+        raise StructureFileError(
+            f"'grid' must be [W, H] with integers in 1..{MAX_GRID}, got {json.dumps(grid)}"
+        )
     width, height = grid
     physics = _physics(data.get("physics"))
     grounds_raw = data.get("grounds")

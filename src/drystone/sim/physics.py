@@ -39,8 +39,9 @@ Soft LP (thesis §2.2.8)
 Every variable gets a mirrored "glue" copy with the opposite equality coefficients, no inequality
 entries, no upper bound and cost ``β = 10⁶``.  The soft LP is always feasible; glue values above
 ``1e−3`` are the failure points: tension (a normal force that would need mortar), friction (more
-tangential force than ``μ N``), robot force beyond the limit, robot torque.  It never decides
-stability.
+tangential force than ``μ N``), robot force beyond the limit, robot torque.  So that the soft LP is
+feasible even for a block that touches nothing, every block also gets a force and torque at its
+centroid from nowhere at cost ``10⁷`` (reported as "unsupported").  It never decides stability.
 
 Layout in memory
 ----------------
@@ -68,6 +69,10 @@ from drystone.sim.types import FloatArray, IntArray
 
 GLUE_COST = 1.0e6
 """Cost β of a glue variable in the soft LP (thesis §2.2.8)."""
+
+UNSUPPORTED_COST = 1.0e7
+"""Cost of a force or torque at a block's centroid from nowhere (soft LP only): a block that
+nothing can hold, not even with glue, is reported as ``"unsupported"``."""
 
 GLUE_THRESHOLD = 1.0e-3
 """A glue value above this is reported as a failure point."""
@@ -362,7 +367,8 @@ class FailurePoint:
         point: ``(x, y)`` where it acts (contact point, or the held block's centroid).
         kind: ``"tension"`` (needs glue: the contact would have to pull), ``"friction"`` (more
             tangential force than ``μ N``), ``"robot_force"`` (more than the robot's force limit),
-            or ``"robot_torque"`` (a torque the robot cannot apply).
+            ``"robot_torque"`` (a torque the robot cannot apply), or ``"unsupported"`` (the block
+            touches nothing that glue could hold it by).
         amount: size of the missing force (or torque).
         support: element id of the support for contact failures, ``-1`` otherwise.
         robot: robot index for robot failures, ``-1`` otherwise.
@@ -613,6 +619,16 @@ class StaticsSolver:
         n = len(start)
         nnz = len(index)
         ub = np.concatenate([robot_bounds(holds, physics), np.full(model.n_cols, _INF)])
+        # Besides the glue copies, every block gets six "unsupported" columns at its centroid
+        # (Fx±, Fy±, M±, cost UNSUPPORTED_COST) so that the soft LP stays feasible when a block
+        # touches nothing that could be glued (a floating, unheld block).
+        n_free = ROBOT_COLS * model.n_blocks
+        free_rows, free_vals, free_cols = [], [], []
+        for b in range(model.n_blocks):
+            rows, vals, cols = model.robot_entries(b)
+            free_rows.append(rows)
+            free_vals.append(vals)
+            free_cols.append(cols + ROBOT_COLS * b)
         # Glue copies: the same columns negated, without the friction-row entries.
         counts = np.diff(np.append(start, nnz))
         owner = np.repeat(np.arange(n), counts)
@@ -623,23 +639,32 @@ class StaticsSolver:
         g_owner = owner[is_eq]
         g_counts = np.bincount(g_owner, minlength=n)
         g_start = nnz + np.concatenate([[0], np.cumsum(g_counts)[:-1]])
-        all_start = np.concatenate([start, g_start]).astype(np.int32)
-        all_index = np.concatenate([index, g_index]).astype(np.int32)
-        all_value = np.concatenate([value, g_value])
+        f_cols = np.concatenate(free_cols)
+        order = np.argsort(f_cols, kind="stable")
+        f_index = np.concatenate(free_rows)[order]
+        f_value = np.concatenate(free_vals)[order]
+        f_counts = np.bincount(f_cols, minlength=n_free)
+        f_start = nnz + len(g_index) + np.concatenate([[0], np.cumsum(f_counts)[:-1]])
+        all_start = np.concatenate([start, g_start, f_start]).astype(np.int32)
+        all_index = np.concatenate([index, g_index, f_index]).astype(np.int32)
+        all_value = np.concatenate([value, g_value, f_value])
+        total = 2 * n + n_free
         h = _new_highs()
         h.passModel(
-            2 * n, model.n_rows, len(all_index), 1, 1, 0.0,
-            np.concatenate([np.ones(n), np.full(n, GLUE_COST)]),
-            np.zeros(2 * n), np.concatenate([ub, np.full(n, _INF)]),
+            total, model.n_rows, len(all_index), 1, 1, 0.0,
+            np.concatenate([np.ones(n), np.full(n, GLUE_COST), np.full(n_free, UNSUPPORTED_COST)]),
+            np.zeros(total), np.concatenate([ub, np.full(n + n_free, _INF)]),
             np.ascontiguousarray(rows_lo), np.ascontiguousarray(model.row_upper.array),
-            all_start, all_index, all_value, np.zeros(2 * n, dtype=np.int32),
+            all_start, all_index, all_value, np.zeros(total, dtype=np.int32),
         )
         h.run()
         if h.getModelStatus() != _MODEL_STATUS.kOptimal:
             raise RuntimeError(
                 f"the soft LP was not solved ({h.modelStatusToString(h.getModelStatus())})"
             )
-        y = np.asarray(h.getSolution().col_value)[n:]
+        sol = np.asarray(h.getSolution().col_value)
+        y = sol[n : 2 * n]
+        free = sol[2 * n :].reshape(model.n_blocks, ROBOT_COLS)
         out: list[FailurePoint] = []
         nr = len(holds) * ROBOT_COLS
         for c in np.flatnonzero(y > GLUE_THRESHOLD).tolist():
@@ -662,4 +687,9 @@ class StaticsSolver:
                         support=int(model.iface_support.array[iface]),
                     )
                 )
+        for b in np.flatnonzero(free.max(axis=1) > GLUE_THRESHOLD).tolist():
+            f = free[b]
+            amount = float(np.hypot(f[0] - f[1], f[2] - f[3]) + abs(f[4] - f[5]))
+            cx, cy = (float(v) for v in model.block_centroid.array[b])
+            out.append(FailurePoint(int(b), (cx, cy), "unsupported", amount))
         return out

@@ -102,7 +102,7 @@ def make_shape(cells: object, name: str = "custom", require_connected: bool = Tr
     """
     try:
         arr = np.asarray(cells, dtype=np.int64)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ShapeError(f"cells must be a list of [x, y, r] integer triples ({exc})") from None
     if arr.size == 0:
         raise ShapeError("a shape needs at least one cell")
