@@ -260,11 +260,14 @@ def test_warm_and_cold_solves_agree():
     assert warm.cold_loads < warm.solves  # the warm path was used
 
 
-def test_solver_failure_is_an_error_status_not_stable():
+def test_solver_failure_is_an_error_status_not_stable(monkeypatch):
+    import drystone.sim.physics as physics
+
+    limit = {"simplex_iteration_limit": 0, "ipm_iteration_limit": 0}
+    monkeypatch.setattr(physics, "_FALLBACK_OPTIONS", (limit,))
     s = on_triangle().place_relative(1, 0, H, 0, 4, held_by=0).structure
     solver = StaticsSolver()
     solver._h.setOptionValue("simplex_iteration_limit", 0)
-    solver._h.setOptionValue("presolve", "off")
     res = s.stability(solver)
     assert res.status is Status.ERROR and not res.stable
     with pytest.raises(RuntimeError, match="solver failed"):
@@ -273,3 +276,33 @@ def test_solver_failure_is_an_error_status_not_stable():
 
 def test_empty_structure_is_stable():
     assert Structure.empty(5, 5).add_ground([(1, 0, 1)]).is_stable()
+
+
+def test_a_warm_solve_that_errors_is_retried_from_scratch():
+    class Flaky(StaticsSolver):
+        calls = 0
+
+        def _run(self, model, holds, forces):
+            Flaky.calls += 1
+            if Flaky.calls == 2:  # the first warm solve
+                self._model = None
+                from drystone.sim.physics import StaticsResult
+                return StaticsResult(Status.ERROR, "Unknown", holds, model)
+            return super()._run(model, holds, forces)
+
+    solver = Flaky()
+    s = on_triangle()
+    assert s.stability(solver).stable
+    s2 = s.place_relative(1, 0, H, 0, 0).structure
+    res = s2.stability(solver)
+    assert res.stable and solver.retries == 1 and solver.cold_loads == 2
+
+
+def test_numerically_hard_lp_falls_back_instead_of_failing():
+    # friction 1e-5 makes HiGHS's dual simplex (no presolve) return "Unknown" on this structure
+    from test_properties import random_case
+
+    s = random_case(7, 6, 1, Physics(friction=1e-5))
+    solver = StaticsSolver()
+    res = s.stability(solver)
+    assert res.status is Status.UNSTABLE and solver.retries >= 1

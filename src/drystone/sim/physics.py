@@ -464,6 +464,12 @@ def _new_highs() -> highspy.Highs:
 
 _MODEL_STATUS = highspy.HighsModelStatus
 
+_FALLBACK_OPTIONS: tuple[dict[str, object], ...] = (
+    {"presolve": "on"},
+    {"presolve": "on", "solver": "ipm"},
+)
+"""Solver options tried, each on a fresh HiGHS instance, when a solve ends in an error status."""
+
 
 class StaticsSolver:
     """Solves structure LPs with HiGHS, warm-starting from the previous solve when it can.
@@ -483,6 +489,8 @@ class StaticsSolver:
         """Number of full model loads (diagnostics)."""
         self.solves = 0
         """Number of LP solves (diagnostics)."""
+        self.retries = 0
+        """Warm solves that ended in an error status and were repeated from scratch."""
 
     def _load_cold(self, model: StaticsModel, holds: tuple[int, ...], ub: FloatArray) -> None:
         start, index, value = model.full_matrix(holds)
@@ -547,12 +555,41 @@ class StaticsSolver:
                 np.zeros((n, ROBOT_COLS)) if forces else None,
                 np.zeros(0) if forces else None, 0.0,
             )
-        self.load(model, holds, physics)
-        return self._run(model, holds, forces)
+        warm = self.load(model, holds, physics)
+        result = self._run(model, holds, forces)
+        if result.status is Status.ERROR and warm:
+            # A warm start can leave HiGHS in a state it does not recover from ("Unknown"); the
+            # same LP from scratch is the honest second opinion before reporting an error.
+            self.retries += 1
+            self.load(model, holds, physics)
+            result = self._run(model, holds, forces)
+        if result.status is Status.ERROR:
+            # Numerically hard LPs (e.g. friction 1e-5) can defeat the dual simplex without
+            # presolve; HiGHS's presolve and its interior-point solver are the fallbacks.
+            main = self._h
+            try:
+                for options in _FALLBACK_OPTIONS:
+                    self.retries += 1
+                    self._h = _new_highs()
+                    for key, value in options.items():
+                        self._h.setOptionValue(key, value)
+                    self._load_cold(model, holds, robot_bounds(holds, physics))
+                    result = self._run(model, holds, forces)
+                    if result.status is not Status.ERROR:
+                        break
+            finally:
+                self._h = main
+                self._model = None
+                self._lineage = ()
+        return result
 
-    def load(self, model: StaticsModel, holds: tuple[int, ...], physics: Physics) -> None:
+    def load(self, model: StaticsModel, holds: tuple[int, ...], physics: Physics) -> bool:
         """Bring the HiGHS instance to the LP of ``model`` with ``holds`` without solving it:
-        incrementally when ``model`` extends the last loaded model, else from scratch."""
+        incrementally when ``model`` extends the last loaded model, else from scratch.
+
+        Returns:
+            True when the load was incremental (the next solve is warm-started).
+        """
         ub = robot_bounds(holds, physics)
         old = self._model
         same_robots = old is not None and len(self._holds) == len(holds)
@@ -570,12 +607,15 @@ class StaticsSolver:
             if not np.array_equal(self._bounds, ub):
                 cols = np.arange(len(ub), dtype=np.int32)
                 self._h.changeColsBounds(len(ub), cols, np.zeros(len(ub)), ub)
+            warm = True
         else:
             self._load_cold(model, holds, ub)
+            warm = False
         self._model = model
         self._lineage = model.lineage()
         self._holds = holds
         self._bounds = ub
+        return warm
 
     def run_loaded(self) -> None:
         """Solve the loaded LP (the bare HiGHS call; benchmarks time it)."""
