@@ -2,10 +2,9 @@
 
 import numpy as np
 import pytest
+from conftest import BLOCKS, gap_layout, random_structure
 
 from drystone.sim import PlacementStatus, catalogue, feasible_placements
-
-from conftest import BLOCKS, gap_layout, random_structure
 
 SHAPES = [catalogue(n) for n in BLOCKS]
 

@@ -22,5 +22,5 @@ def test_docstring_examples():
 
 def test_readme_python_blocks_run():
     text = (ROOT / "README.md").read_text()
-    for block in re.findall(r"```python\n(.*?)```", text, flags=re.S):
+    for block in re.findall(r"```python\n(.*?)```", text, flags=re.DOTALL):
         exec(compile(block, "README.md", "exec"), {})

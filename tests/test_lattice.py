@@ -57,7 +57,7 @@ def test_side_segments_are_edges_of_their_cell_and_normals_point_out():
 
 
 def test_mirror_is_an_involution_and_reflects_geometry():
-    cells = np.array([(x, y, r) for x in range(-3, 4) for y in range(0, 4) for r in (0, 1)])
+    cells = np.array([(x, y, r) for x in range(-3, 4) for y in range(4) for r in (0, 1)])
     m = lattice.mirror_cells(cells, axis=5)
     assert (lattice.mirror_cells(m, axis=5) == cells).all()
     c0 = lattice.cell_centroids(cells)

@@ -4,11 +4,10 @@ import math
 
 import numpy as np
 import pytest
-
-from drystone.sim import Physics, Status, StaticsSolver, Structure, catalogue
-from drystone.sim.physics import contact_geometry
-
 from conftest import gap_layout, random_structure, two_triangles
+
+from drystone.sim import Physics, StaticsSolver, Status, Structure, catalogue
+from drystone.sim.physics import contact_geometry
 
 H = catalogue("hexagon")
 
@@ -261,7 +260,7 @@ def test_warm_and_cold_solves_agree():
 
 
 def test_solver_failure_is_an_error_status_not_stable(monkeypatch):
-    import drystone.sim.physics as physics
+    from drystone.sim import physics
 
     limit = {"simplex_iteration_limit": 0, "ipm_iteration_limit": 0}
     monkeypatch.setattr(physics, "_FALLBACK_OPTIONS", (limit,))
@@ -306,3 +305,15 @@ def test_numerically_hard_lp_falls_back_instead_of_failing():
     solver = StaticsSolver()
     res = s.stability(solver)
     assert res.status is Status.UNSTABLE and solver.retries >= 1
+
+
+def test_worked_example_of_docs_physics():
+    s = on_triangle().place_relative(1, 0, H, 0, 0, held_by=0).structure
+    res = s.stability(forces=True)
+    assert res.objective == pytest.approx(12.0)
+    np.testing.assert_allclose(res.robot_values[0], [0, 0, 6, 0, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(res.contact_values, [3, 0, 0, 3, 0, 0, 0, 0, 0, 0, 0, 0], atol=1e-9)
+    free = s.release(0).stability(forces=True)
+    assert free.objective == pytest.approx(18.0)
+    np.testing.assert_allclose(free.contact_values, [6, 0, 0, 6, 0, 0, 3, 0, 0, 3, 0, 0], atol=1e-9)
+    assert s.model.n_rows == 10 and s.model.n_cols == 12

@@ -3,13 +3,12 @@
 from dataclasses import replace
 
 import numpy as np
+from conftest import random_structure
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from drystone.sim import Physics, Structure, catalogue, lattice, mirrored_name
 from drystone.sim.shapes import match_translation
-
-from conftest import random_structure
 
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 WIDE = 60

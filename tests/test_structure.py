@@ -2,10 +2,9 @@
 
 import numpy as np
 import pytest
+from conftest import BLOCKS, gap_layout, random_structure, two_triangles
 
 from drystone.sim import PlacementError, PlacementStatus, Structure, catalogue, feasible_placements
-
-from conftest import BLOCKS, gap_layout, random_structure, two_triangles
 
 H = catalogue("hexagon")
 

@@ -137,7 +137,7 @@ def feasible_placements(
     for e in supports:
         el = elements[e]
         groups.setdefault(id(el.shape), (el.shape, []))[1].append(e)
-    out: list[tuple[IntArray, ...]] = []
+    out: list[tuple[IntArray, IntArray, IntArray, IntArray, IntArray, IntArray, BoolArray]] = []
     for sup_shape, elems in groups.values():
         table = _combined_table(sup_shape, shapes)
         c = len(table.k)

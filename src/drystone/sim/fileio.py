@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from drystone.sim import lattice
-from drystone.sim.physics import Physics, Status, StaticsSolver
+from drystone.sim.physics import Physics, StaticsSolver, Status
 from drystone.sim.shapes import BLOCK_NAMES, Shape, ShapeError, catalogue, make_shape, match_translation
 from drystone.sim.structure import Structure
 from drystone.sim.types import Cell

@@ -130,7 +130,8 @@ def side_neighbour(sides: IntArray) -> IntArray:
 def side_lattice_endpoints(sides: IntArray) -> IntArray:
     """Integer lattice endpoints ``[n, 2, 2]`` (A, B as in the module table) of sides ``[n, 4]``."""
     s = np.asarray(sides, dtype=np.int64).reshape(-1, 4)
-    return s[:, None, :2] + _SIDE_ENDS[3 * s[:, 2] + s[:, 3]]
+    ends: IntArray = _SIDE_ENDS[3 * s[:, 2] + s[:, 3]]
+    return s[:, None, :2] + ends
 
 
 def side_endpoints(sides: IntArray) -> FloatArray:

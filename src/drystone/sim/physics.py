@@ -59,13 +59,14 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field
+from typing import Any, cast
 
 import highspy
 import numpy as np
 
 from drystone.sim import lattice
 from drystone.sim._buffers import Flat
-from drystone.sim.types import FloatArray, IntArray
+from drystone.sim.types import FloatArray, Int32Array, IntArray
 
 GLUE_COST = 1.0e6
 """Cost β of a glue variable in the soft LP (thesis §2.2.8)."""
@@ -173,11 +174,25 @@ class StaticsModel:
     """
 
     __slots__ = (
-        "n_blocks", "n_interfaces", "n_cols", "n_rows", "nnz",
-        "col_start", "row_index", "value", "row_lower", "row_upper",
-        "block_row", "block_mass", "block_centroid",
-        "iface_block", "iface_support", "iface_support_block", "iface_normal", "iface_tangent",
+        "block_centroid",
+        "block_mass",
+        "block_row",
+        "col_start",
+        "iface_block",
+        "iface_normal",
         "iface_points",
+        "iface_support",
+        "iface_support_block",
+        "iface_tangent",
+        "n_blocks",
+        "n_cols",
+        "n_interfaces",
+        "n_rows",
+        "nnz",
+        "row_index",
+        "row_lower",
+        "row_upper",
+        "value",
     )
 
     def __init__(self) -> None:
@@ -288,7 +303,7 @@ class StaticsModel:
         new.nnz = self.nnz + len(idx)
         return new
 
-    def robot_entries(self, block: int) -> tuple[IntArray, FloatArray, IntArray]:
+    def robot_entries(self, block: int) -> tuple[Int32Array, FloatArray, Int32Array]:
         """Matrix entries of a robot holding ``block``: rows ``[10]``, values ``[10]``, and the
         local column (0..5) of each entry, for ``Fx+, Fx−, Fy+, Fy−, M+, M−`` at its centroid."""
         r = int(self.block_row.array[block])
@@ -298,10 +313,10 @@ class StaticsModel:
         cols = np.array([0, 0, 1, 1, 2, 2, 3, 3, 4, 5], dtype=np.int32)
         return rows, vals, cols
 
-    def full_matrix(self, holds: tuple[int, ...]) -> tuple[IntArray, IntArray, FloatArray]:
+    def full_matrix(self, holds: tuple[int, ...]) -> tuple[Int32Array, Int32Array, FloatArray]:
         """CSC arrays ``(start [n_cols_total], index, value)`` of the whole LP: robots first."""
         starts: list[int] = []
-        idx: list[IntArray] = []
+        idx: list[Int32Array] = []
         val: list[FloatArray] = []
         nnz = 0
         for block in holds:
@@ -438,7 +453,7 @@ class StaticsResult:
             block=np.repeat(m.iface_block.array, 2).astype(np.int64),
             support=np.repeat(m.iface_support.array, 2).astype(np.int64),
             interface=np.repeat(np.arange(m.n_interfaces), 2),
-            point=m.iface_points.array.reshape(-1, 2).copy(),
+            point=cast(FloatArray, m.iface_points.array.reshape(-1, 2).copy()),
             normal=normal,
             friction=friction,
             direction_normal=n_hat,
@@ -447,13 +462,14 @@ class StaticsResult:
         )
 
 
+_HighsCore: Any
 try:  # the raw binding: no banner on stdout, no callback machinery
     from highspy._core import _Highs as _HighsCore
 except ImportError:  # pragma: no cover - other highspy layouts
     _HighsCore = highspy.Highs
 
 
-def _new_highs() -> highspy.Highs:
+def _new_highs() -> Any:
     h = _HighsCore()
     h.setOptionValue("output_flag", False)
     # Presolve discards the previous basis (no warm start) and costs more than it saves on these

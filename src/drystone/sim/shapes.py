@@ -15,7 +15,7 @@ sides coincide; ``k = 0`` puts the new block on top of the support.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -63,7 +63,7 @@ class Shape:
     @property
     def n_cells(self) -> int:
         """Number of triangles (the mass at density 1)."""
-        return int(len(self.cells))
+        return len(self.cells)
 
     @property
     def key(self) -> frozenset[Cell]:
@@ -82,7 +82,8 @@ class Shape:
                 f"shape {self.name!r} has {len(sides)} side(s) of orientation {orientation}, "
                 f"not id {side_id}"
             )
-        return sides[side_id]
+        side: IntArray = sides[side_id]
+        return side
 
     def __repr__(self) -> str:
         return f"Shape({self.name!r}, {self.n_cells} cells)"
@@ -195,7 +196,7 @@ def wide_ground_cells(width: int) -> list[Cell]:
     return [(i, 0, 1) for i in range(width)]
 
 
-@lru_cache(maxsize=None)
+@cache
 def catalogue(name: str) -> Shape:
     """The catalogue shape called ``name`` (``hexagon``, ``linkr``, ``linkl``, ``linkh``,
     ``triangle_up``, ``triangle_down``, ``ground_triangle``, ``wide_ground_<w>``).

@@ -29,7 +29,7 @@ import numpy as np
 from drystone.sim import lattice
 from drystone.sim.physics import FailurePoint, Physics, StaticsModel, StaticsResult, StaticsSolver
 from drystone.sim.shapes import Shape, ShapeError, make_shape, relative_offset
-from drystone.sim.types import BoolArray, FloatArray, IntArray
+from drystone.sim.types import BoolArray, FloatArray, Int32Array, IntArray
 
 CLOSER_TOLERANCE = 1.0e-5
 """A ``d*`` decrease must exceed this to count as "closer" (facts §3)."""
@@ -98,7 +98,8 @@ class Element:
     @property
     def centroid(self) -> FloatArray:
         """``[2]`` cartesian centre of area."""
-        return self.shape.centroid + lattice.lattice_to_xy(np.array([self.offset]))[0]
+        shift: FloatArray = lattice.lattice_to_xy(np.array([self.offset]))[0]
+        return self.shape.centroid + shift
 
 
 @dataclass(frozen=True)
@@ -155,8 +156,18 @@ class Structure:
     """
 
     __slots__ = (
-        "width", "height", "physics", "elements", "n_grounds", "holds", "_occ", "model",
-        "_region", "_region_points", "dstar", "_component",
+        "_component",
+        "_occ",
+        "_region",
+        "_region_points",
+        "dstar",
+        "elements",
+        "height",
+        "holds",
+        "model",
+        "n_grounds",
+        "physics",
+        "width",
     )
 
     width: int
@@ -165,8 +176,12 @@ class Structure:
     elements: tuple[Element, ...]
     n_grounds: int
     holds: tuple[int, ...]
+    _occ: Int32Array
     model: StaticsModel
+    _region: IntArray
+    _region_points: tuple[FloatArray, ...]
     dstar: FloatArray
+    _component: IntArray
 
     @classmethod
     def empty(cls, width: int, height: int, physics: Physics | None = None) -> Structure:
@@ -304,7 +319,7 @@ class Structure:
             s._component = self._merged_component(s._component, eid, touching)
         return s
 
-    def _write_occ(self, cells: IntArray, eid: int) -> IntArray:
+    def _write_occ(self, cells: IntArray, eid: int) -> Int32Array:
         occ = self._occ.copy()
         occ[cells[:, 0] + _GUARD, cells[:, 1] + _GUARD, cells[:, 2]] = eid
         occ.setflags(write=False)
