@@ -317,3 +317,27 @@ def test_worked_example_of_docs_physics():
     assert free.objective == pytest.approx(18.0)
     np.testing.assert_allclose(free.contact_values, [6, 0, 0, 6, 0, 0, 3, 0, 0, 3, 0, 0], atol=1e-9)
     assert s.model.n_rows == 10 and s.model.n_cols == 12
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_precomputed_columns_equal_the_direct_assembly(seed):
+    """Structure.place translates per-shape column tables; StaticsModel.add_block builds from
+    absolute sides. Both must give the same matrix."""
+    from drystone.sim import StaticsModel, lattice
+
+    s = random_structure(np.random.default_rng(seed), 10, gap_layout(5), hold_prob=0)
+    model = StaticsModel()
+    occ = s.occupancy()
+    g = s.n_grounds
+    for b, blk in enumerate(s.blocks):
+        across = lattice.side_neighbour(blk.sides)
+        ok = (across[:, 0] >= 0) & (across[:, 0] < s.width) & (across[:, 1] >= 0) & (across[:, 1] < s.height)
+        owner = np.full(len(across), -1)
+        owner[ok] = occ[across[ok, 0], across[ok, 1], across[ok, 2]]
+        earlier = (owner >= 0) & (owner < g + b)
+        sup = owner[earlier]
+        model = model.add_block(6.0, blk.centroid, 0.5, across[earlier], sup, np.where(sup >= g, sup - g, -1), 0.2)
+    np.testing.assert_allclose(model.value.array, s.model.value.array, atol=1e-12)
+    assert (model.row_index.array == s.model.row_index.array).all()
+    np.testing.assert_allclose(model.row_lower, s.model.row_lower)
+    np.testing.assert_allclose(model.iface_points, s.model.iface_points, atol=1e-12)

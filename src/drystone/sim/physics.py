@@ -165,6 +165,20 @@ def contact_geometry(support_sides: IntArray, kernel: float) -> tuple[FloatArray
     return normals, tangents, points
 
 
+def column_coefficients(normals: FloatArray, tangents: FloatArray, points: FloatArray) -> FloatArray:
+    """Coefficients ``[6 q, 3]`` (Fx, Fy, M rows of the owner) of the columns of ``q`` interfaces.
+
+    Column order per interface: ``N, F+, F−`` at ``p1``, then at ``p2``; directions ``n̂, t̂, −t̂``;
+    the moment of a unit force ``d`` at ``p`` is ``p_x d_y − p_y d_x``.
+    """
+    q = len(normals)
+    dirs = np.stack([normals, tangents, -tangents], axis=1)  # [q, 3 kinds, 2]
+    dirs = np.broadcast_to(dirs[:, None], (q, 2, 3, 2))  # [q, corner, kind, 2]
+    pts = np.broadcast_to(points[:, :, None, :], (q, 2, 3, 2))
+    moment = pts[..., 0] * dirs[..., 1] - pts[..., 1] * dirs[..., 0]
+    return cast(FloatArray, np.stack([dirs[..., 0], dirs[..., 1], moment], axis=-1).reshape(q * 6, 3))
+
+
 class StaticsModel:
     """The contact part of a structure's LP, in flat append-only arrays (immutable; cheap to branch).
 
@@ -174,24 +188,17 @@ class StaticsModel:
     """
 
     __slots__ = (
-        "block_centroid",
-        "block_mass",
-        "block_row",
+        "_blocks",
+        "_iface_f",
+        "_iface_i",
+        "_rows",
         "col_start",
-        "iface_block",
-        "iface_normal",
-        "iface_points",
-        "iface_support",
-        "iface_support_block",
-        "iface_tangent",
         "n_blocks",
         "n_cols",
         "n_interfaces",
         "n_rows",
         "nnz",
         "row_index",
-        "row_lower",
-        "row_upper",
         "value",
     )
 
@@ -204,17 +211,10 @@ class StaticsModel:
         self.col_start = Flat.empty(np.int32)
         self.row_index = Flat.empty(np.int32, capacity=512)
         self.value = Flat.empty(np.float64, capacity=512)
-        self.row_lower = Flat.empty(np.float64)
-        self.row_upper = Flat.empty(np.float64)
-        self.block_row = Flat.empty(np.int32)
-        self.block_mass = Flat.empty(np.float64)
-        self.block_centroid = Flat.empty(np.float64, (2,))
-        self.iface_block = Flat.empty(np.int32)
-        self.iface_support = Flat.empty(np.int32)
-        self.iface_support_block = Flat.empty(np.int32)
-        self.iface_normal = Flat.empty(np.float64, (2,))
-        self.iface_tangent = Flat.empty(np.float64, (2,))
-        self.iface_points = Flat.empty(np.float64, (2, 2))
+        self._rows = Flat.empty(np.float64, (2,), capacity=256)  # row lower, upper bound
+        self._blocks = Flat.empty(np.float64, (4,))  # first row, mass, centroid x, y
+        self._iface_i = Flat.empty(np.int32, (3,))  # owner block, support element, support block
+        self._iface_f = Flat.empty(np.float64, (8,))  # n̂, t̂, p1, p2
 
     def _copy(self) -> StaticsModel:
         new = StaticsModel.__new__(StaticsModel)
@@ -222,11 +222,67 @@ class StaticsModel:
             setattr(new, name, getattr(self, name))
         return new
 
+    # Views of the flat arrays (read-only; never write into them).
+    @property
+    def row_lower(self) -> FloatArray:
+        """``[n_rows]`` lower bounds of the rows (equalities: the right-hand side; friction: −inf)."""
+        return cast(FloatArray, self._rows.array[:, 0])
+
+    @property
+    def row_upper(self) -> FloatArray:
+        """``[n_rows]`` upper bounds of the rows (friction rows: 0)."""
+        return cast(FloatArray, self._rows.array[:, 1])
+
+    @property
+    def block_row(self) -> IntArray:
+        """``[n_blocks]`` index of each block's first equality row."""
+        return self._blocks.array[:, 0].astype(np.int64)
+
+    @property
+    def block_mass(self) -> FloatArray:
+        """``[n_blocks]`` mass (= weight) of each block."""
+        return cast(FloatArray, self._blocks.array[:, 1])
+
+    @property
+    def block_centroid(self) -> FloatArray:
+        """``[n_blocks, 2]`` centroid of each block."""
+        return cast(FloatArray, self._blocks.array[:, 2:4])
+
+    @property
+    def iface_block(self) -> IntArray:
+        """``[n_interfaces]`` owner (newer) block of each interface."""
+        return self._iface_i.array[:, 0].astype(np.int64)
+
+    @property
+    def iface_support(self) -> IntArray:
+        """``[n_interfaces]`` element id of each interface's support."""
+        return self._iface_i.array[:, 1].astype(np.int64)
+
+    @property
+    def iface_support_block(self) -> IntArray:
+        """``[n_interfaces]`` block index of the support, -1 for a ground."""
+        return self._iface_i.array[:, 2].astype(np.int64)
+
+    @property
+    def iface_normal(self) -> FloatArray:
+        """``[n_interfaces, 2]`` normal ``n̂`` (from the support into the owner)."""
+        return cast(FloatArray, self._iface_f.array[:, 0:2])
+
+    @property
+    def iface_tangent(self) -> FloatArray:
+        """``[n_interfaces, 2]`` tangent ``t̂``."""
+        return cast(FloatArray, self._iface_f.array[:, 2:4])
+
+    @property
+    def iface_points(self) -> FloatArray:
+        """``[n_interfaces, 2, 2]`` contact points ``p1, p2``."""
+        return cast(FloatArray, self._iface_f.array[:, 4:8].reshape(-1, 2, 2))
+
     def lineage(self) -> tuple[int, ...]:
         """Identities of the underlying buffers; equal lineages mean one model extends the other."""
         return (
             self.col_start.store_id, self.row_index.store_id, self.value.store_id,
-            self.row_lower.store_id, self.block_row.store_id,
+            self._rows.store_id, self._blocks.store_id,
         )
 
     def add_block(
@@ -250,64 +306,83 @@ class StaticsModel:
             support_blocks: ``[q]`` block index of each support, ``-1`` for a ground.
             kernel: safety kernel.
         """
-        q = len(support_sides)
+        normals, tangents, points = contact_geometry(support_sides, kernel)
+        own = column_coefficients(normals, tangents, points)
+        return self.add_block_columns(
+            mass, centroid, friction, own, normals, tangents, points, support_elements, support_blocks
+        )
+
+    def add_block_columns(
+        self,
+        mass: float,
+        centroid: FloatArray,
+        friction: float,
+        own: FloatArray,
+        normals: FloatArray,
+        tangents: FloatArray,
+        points: FloatArray,
+        support_elements: IntArray,
+        support_blocks: IntArray,
+    ) -> StaticsModel:
+        """:meth:`add_block` with the contact frames already computed.
+
+        Args:
+            own: ``[6 q, 3]`` coefficients of every new column in the owner's rows (Fx, Fy, M), as
+                returned by :func:`column_coefficients`.
+            normals, tangents: ``[q, 2]``; points: ``[q, 2, 2]`` (see :func:`contact_geometry`).
+        """
+        q = len(normals)
         b = self.n_blocks
         r0 = self.n_rows
-        normals, tangents, points = contact_geometry(support_sides, kernel)
-        # Direction of each column: [q, 2 corners, 3 kinds, 2]
-        dirs = np.stack([normals, tangents, -tangents], axis=1)[:, None, :, :].repeat(2, axis=1)
-        pts = points[:, :, None, :].repeat(3, axis=2)
-        moment = pts[..., 0] * dirs[..., 1] - pts[..., 1] * dirs[..., 0]
-        own = np.stack([dirs[..., 0], dirs[..., 1], moment], axis=-1).reshape(q * 6, 3)
-        fric_coef = np.tile(np.array([-friction, 1.0, 1.0]), q * 2)
-        fric_row = r0 + EQ_ROWS_PER_BLOCK + np.repeat(np.arange(2 * q), 3)
-        sup_block = np.asarray(support_blocks, dtype=np.int64).repeat(6)
-        has_sup = sup_block >= 0
-        counts = np.where(has_sup, 7, 4)
-        starts = self.nnz + np.concatenate([[0], np.cumsum(counts)[:-1]])
-        idx = np.empty(int(counts.sum()), dtype=np.int32)
-        val = np.empty(len(idx), dtype=np.float64)
-        block_row = self.block_row.array
-        pos = 0
-        for c in range(q * 6):
-            if has_sup[c]:
-                rs = int(block_row[sup_block[c]])
-                idx[pos : pos + 3] = (rs, rs + 1, rs + 2)
-                val[pos : pos + 3] = -own[c]
-                pos += 3
-            idx[pos : pos + 4] = (r0, r0 + 1, r0 + 2, fric_row[c])
-            val[pos : pos + 3] = own[c]
-            val[pos + 3] = fric_coef[c]
-            pos += 4
+        # Every column has 7 entry slots: 3 in the support's equality rows (only when the support is
+        # a block), 3 in the owner's equality rows, 1 in its friction row.
+        sup_block = np.asarray(support_blocks, dtype=np.int64)
+        has_sup = np.repeat(sup_block >= 0, 6)
+        sup_row = np.zeros(q * 6, dtype=np.int64)
+        if has_sup.any():
+            sup_row[has_sup] = self._blocks.array[np.repeat(sup_block, 6)[has_sup], 0]
+        rows = np.empty((q * 6, 7), dtype=np.int32)
+        vals = np.empty((q * 6, 7), dtype=np.float64)
+        rows[:, 0:3] = sup_row[:, None] + np.arange(3)
+        vals[:, 0:3] = -own
+        rows[:, 3:6] = r0 + np.arange(3)
+        vals[:, 3:6] = own
+        rows[:, 6] = r0 + EQ_ROWS_PER_BLOCK + np.arange(q * 6) // 3
+        vals[:, 6] = np.tile(np.array([-friction, 1.0, 1.0]), q * 2)
+        keep = np.ones((q * 6, 7), dtype=bool)
+        keep[:, 0:3] = has_sup[:, None]
+        counts = keep.sum(axis=1)
+        starts = self.nnz + np.cumsum(counts) - counts
+        idx = rows[keep]
+        val = vals[keep]
         new = self._copy()
-        n_rows_new = EQ_ROWS_PER_BLOCK + 2 * q
-        rhs = np.array([0.0, mass, mass * float(centroid[0])])
-        new.row_lower = self.row_lower.extend(np.concatenate([rhs, np.full(2 * q, -_INF)]))
-        new.row_upper = self.row_upper.extend(np.concatenate([rhs, np.zeros(2 * q)]))
-        new.col_start = self.col_start.extend(starts.astype(np.int32))
+        bounds = np.empty((EQ_ROWS_PER_BLOCK + 2 * q, 2))
+        bounds[:3, 0] = bounds[:3, 1] = (0.0, mass, mass * float(centroid[0]))
+        bounds[3:, 0] = -_INF
+        bounds[3:, 1] = 0.0
+        new._rows = self._rows.extend(bounds)
+        new.col_start = self.col_start.extend(starts)
         new.row_index = self.row_index.extend(idx)
         new.value = self.value.extend(val)
-        new.block_row = self.block_row.extend([r0])
-        new.block_mass = self.block_mass.extend([mass])
-        new.block_centroid = self.block_centroid.extend(np.asarray(centroid, dtype=np.float64)[None])
-        new.iface_block = self.iface_block.extend(np.full(q, b))
-        new.iface_support = self.iface_support.extend(support_elements)
-        new.iface_support_block = self.iface_support_block.extend(support_blocks)
-        new.iface_normal = self.iface_normal.extend(normals)
-        new.iface_tangent = self.iface_tangent.extend(tangents)
-        new.iface_points = self.iface_points.extend(points)
+        new._blocks = self._blocks.extend([[r0, mass, float(centroid[0]), float(centroid[1])]])
+        iface_i = np.empty((q, 3), dtype=np.int32)
+        iface_i[:, 0] = b
+        iface_i[:, 1] = support_elements
+        iface_i[:, 2] = sup_block
+        new._iface_i = self._iface_i.extend(iface_i)
+        new._iface_f = self._iface_f.extend(np.concatenate([normals, tangents, points.reshape(q, 4)], axis=1))
         new.n_blocks = b + 1
         new.n_interfaces = self.n_interfaces + q
         new.n_cols = self.n_cols + 6 * q
-        new.n_rows = r0 + n_rows_new
+        new.n_rows = r0 + len(bounds)
         new.nnz = self.nnz + len(idx)
         return new
 
     def robot_entries(self, block: int) -> tuple[Int32Array, FloatArray, Int32Array]:
         """Matrix entries of a robot holding ``block``: rows ``[10]``, values ``[10]``, and the
         local column (0..5) of each entry, for ``Fx+, Fx−, Fy+, Fy−, M+, M−`` at its centroid."""
-        r = int(self.block_row.array[block])
-        cx, cy = (float(v) for v in self.block_centroid.array[block])
+        r = int(self._blocks.array[block, 0])
+        cx, cy = (float(v) for v in self._blocks.array[block, 2:4])
         rows = np.array([r, r + 2, r, r + 2, r + 1, r + 2, r + 1, r + 2, r + 2, r + 2], dtype=np.int32)
         vals = np.array([1.0, -cy, -1.0, cy, 1.0, cx, -1.0, -cx, 1.0, -1.0])
         cols = np.array([0, 0, 1, 1, 2, 2, 3, 3, 4, 5], dtype=np.int32)
@@ -447,13 +522,13 @@ class StaticsResult:
         v = cv.reshape(-1, 2, 3)  # [interfaces, corner, (N, F+, F−)]
         normal = v[..., 0].reshape(-1)
         friction = (v[..., 1] - v[..., 2]).reshape(-1)
-        n_hat = np.repeat(m.iface_normal.array, 2, axis=0)
-        t_hat = np.repeat(m.iface_tangent.array, 2, axis=0)
+        n_hat = np.repeat(m.iface_normal, 2, axis=0)
+        t_hat = np.repeat(m.iface_tangent, 2, axis=0)
         return ContactForces(
-            block=np.repeat(m.iface_block.array, 2).astype(np.int64),
-            support=np.repeat(m.iface_support.array, 2).astype(np.int64),
+            block=np.repeat(m.iface_block, 2).astype(np.int64),
+            support=np.repeat(m.iface_support, 2).astype(np.int64),
             interface=np.repeat(np.arange(m.n_interfaces), 2),
-            point=cast(FloatArray, m.iface_points.array.reshape(-1, 2).copy()),
+            point=cast(FloatArray, m.iface_points.reshape(-1, 2).copy()),
             normal=normal,
             friction=friction,
             direction_normal=n_hat,
@@ -516,7 +591,7 @@ class StaticsSolver:
         st = self._h.passModel(
             n_cols, model.n_rows, len(index), 1, 1, 0.0,
             np.ones(n_cols), lower, upper,
-            np.ascontiguousarray(model.row_lower.array), np.ascontiguousarray(model.row_upper.array),
+            np.ascontiguousarray(model.row_lower), np.ascontiguousarray(model.row_upper),
             start, index, value, np.zeros(n_cols, dtype=np.int32),
         )
         if st == highspy.HighsStatus.kError:
@@ -529,8 +604,8 @@ class StaticsSolver:
         if n_new_rows:
             h.addRows(
                 n_new_rows,
-                np.ascontiguousarray(model.row_lower.array[old.n_rows :]),
-                np.ascontiguousarray(model.row_upper.array[old.n_rows :]),
+                np.ascontiguousarray(model.row_lower[old.n_rows :]),
+                np.ascontiguousarray(model.row_upper[old.n_rows :]),
                 0, np.empty(0, dtype=np.int32), np.empty(0, dtype=np.int32), np.empty(0),
             )
         n_new_cols = model.n_cols - old.n_cols
@@ -688,7 +763,7 @@ class StaticsSolver:
         # Glue copies: the same columns negated, without the friction-row entries.
         counts = np.diff(np.append(start, nnz))
         owner = np.repeat(np.arange(n), counts)
-        rows_lo = model.row_lower.array
+        rows_lo = model.row_lower
         is_eq = np.isfinite(rows_lo)[index]
         g_index = index[is_eq]
         g_value = -value[is_eq]
@@ -710,7 +785,7 @@ class StaticsSolver:
             total, model.n_rows, len(all_index), 1, 1, 0.0,
             np.concatenate([np.ones(n), np.full(n, GLUE_COST), np.full(n_free, UNSUPPORTED_COST)]),
             np.zeros(total), np.concatenate([ub, np.full(n + n_free, _INF)]),
-            np.ascontiguousarray(rows_lo), np.ascontiguousarray(model.row_upper.array),
+            np.ascontiguousarray(rows_lo), np.ascontiguousarray(model.row_upper),
             all_start, all_index, all_value, np.zeros(total, dtype=np.int32),
         )
         h.run()
@@ -728,24 +803,24 @@ class StaticsSolver:
             if c < nr:
                 robot, local = divmod(c, ROBOT_COLS)
                 block = holds[robot]
-                cx, cy = (float(v) for v in model.block_centroid.array[block])
+                cx, cy = (float(v) for v in model.block_centroid[block])
                 kind = "robot_torque" if local >= 4 else "robot_force"
                 out.append(FailurePoint(block, (cx, cy), kind, amount, robot=robot))
             else:
                 j = c - nr
                 iface, rest = divmod(j, COLS_PER_INTERFACE)
                 corner, kind_i = divmod(rest, 3)
-                px, py = (float(v) for v in model.iface_points.array[iface, corner])
+                px, py = (float(v) for v in model.iface_points[iface, corner])
                 kind = "tension" if kind_i == ColumnKind.NORMAL else "friction"
                 out.append(
                     FailurePoint(
-                        int(model.iface_block.array[iface]), (px, py), kind, amount,
-                        support=int(model.iface_support.array[iface]),
+                        int(model.iface_block[iface]), (px, py), kind, amount,
+                        support=int(model.iface_support[iface]),
                     )
                 )
         for b in np.flatnonzero(free.max(axis=1) > GLUE_THRESHOLD).tolist():
             f = free[b]
             amount = float(np.hypot(f[0] - f[1], f[2] - f[3]) + abs(f[4] - f[5]))
-            cx, cy = (float(v) for v in model.block_centroid.array[b])
+            cx, cy = (float(v) for v in model.block_centroid[b])
             out.append(FailurePoint(int(b), (cx, cy), "unsupported", amount))
         return out

@@ -23,11 +23,20 @@ from __future__ import annotations
 import enum
 import threading
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from drystone.sim import lattice
-from drystone.sim.physics import FailurePoint, Physics, StaticsModel, StaticsResult, StaticsSolver
+from drystone.sim.physics import (
+    FailurePoint,
+    Physics,
+    StaticsModel,
+    StaticsResult,
+    StaticsSolver,
+    column_coefficients,
+    contact_geometry,
+)
 from drystone.sim.shapes import Shape, ShapeError, make_shape, relative_offset
 from drystone.sim.types import BoolArray, FloatArray, Int32Array, IntArray
 
@@ -121,6 +130,38 @@ class Placed:
     closer: bool
     region: int
     touching: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class _ShapeTables:
+    """Per-shape constants of :meth:`Structure.place`, relative to the anchor (cached per kernel)."""
+
+    across: IntArray  # [m, 4] the cell side facing each outer side (a support's side)
+    own: FloatArray  # [m, 6, 3] owner-row coefficients of the 6 columns of an interface on each side
+    dirs: FloatArray  # [m, 6, 2] direction of each of those columns (for the moment of a shift)
+    normals: FloatArray  # [m, 2]
+    tangents: FloatArray  # [m, 2]
+    points: FloatArray  # [m, 2, 2]
+    vertex_cells: IntArray  # [6 v, 3] cells incident to the boundary vertices
+    vertex_xy: FloatArray  # [v, 2] cartesian boundary vertices
+    centroid: FloatArray  # [2]
+
+
+@lru_cache(maxsize=1024)
+def _shape_tables(shape: Shape, kernel: float) -> _ShapeTables:
+    across = lattice.side_neighbour(shape.sides)
+    normals, tangents, points = contact_geometry(across, kernel)
+    own = column_coefficients(normals, tangents, points).reshape(-1, 6, 3)
+    m = len(across)
+    dirs = np.stack([normals, tangents, -tangents], axis=1)
+    dirs = np.broadcast_to(dirs[:, None], (m, 2, 3, 2)).reshape(m, 6, 2).copy()
+    v = shape.boundary_vertices
+    vc = np.empty((len(v) * len(_INCIDENT), 3), dtype=np.int64)
+    vc[:, :2] = (v[:, None, :] + _INCIDENT[None, :, :2]).reshape(-1, 2)
+    vc[:, 2] = np.tile(_INCIDENT[:, 2], len(v))
+    return _ShapeTables(
+        across, own, dirs, normals, tangents, points, vc, lattice.lattice_to_xy(v), shape.centroid
+    )
 
 
 _local = threading.local()
@@ -334,11 +375,14 @@ class Structure:
 
     @staticmethod
     def _merged_component(comp: IntArray, eid: int, touching: tuple[int, ...]) -> IntArray:
-        labels = np.unique(comp[list(touching)])
-        low = min(int(labels.min()), int(comp[eid]))
-        comp = comp.copy()
-        comp[np.isin(comp, labels) | (np.arange(len(comp)) == eid)] = low
-        return comp
+        """Components after element ``eid`` joins everything it touches (the lowest label wins)."""
+        labels = {int(comp[e]) for e in touching}
+        labels.add(int(comp[eid]))
+        low = min(labels)
+        out = comp.copy()
+        for label in labels:
+            out[comp == label] = low
+        return out
 
     def place(
         self,
@@ -364,23 +408,32 @@ class Structure:
             raise PlacementError(status, f"the block is {status.value.replace('_', ' ')}")
         eid = len(self.elements)
         b = eid - self.n_grounds
-        sides = element.sides
-        across = lattice.side_neighbour(sides)
-        touched = self._occ[across[:, 0] + _GUARD, across[:, 1] + _GUARD, across[:, 2]]
-        contact = touched >= 0
-        sup_sides = across[contact]
+        tab = _shape_tables(shape, self.physics.kernel)
+        dx, dy = element.offset
+        shift_xy = lattice.lattice_to_xy(np.array([[dx, dy]]))[0]
+        g = _GUARD
+        across = tab.across
+        touched = self._occ[across[:, 0] + (dx + g), across[:, 1] + (dy + g), across[:, 2]]
+        contact = np.flatnonzero(touched >= 0)
         sup_elem = touched[contact].astype(np.int64)
         sup_block = np.where(sup_elem >= self.n_grounds, sup_elem - self.n_grounds, -1)
         mu = self.physics.friction if friction is None else friction
         mass = self.physics.density * shape.n_cells
+        # translate the precomputed columns: a moment p × d gains shift × d
+        dirs = tab.dirs[contact]
+        own = tab.own[contact].copy()
+        own[..., 2] += shift_xy[0] * dirs[..., 1] - shift_xy[1] * dirs[..., 0]
         s = self._copy()
-        s.model = self.model.add_block(
-            mass, element.centroid, mu, sup_sides, sup_elem, sup_block, self.physics.kernel
+        s.model = self.model.add_block_columns(
+            mass, tab.centroid + shift_xy, mu, own.reshape(-1, 3), tab.normals[contact],
+            tab.tangents[contact], tab.points[contact] + shift_xy, sup_elem, sup_block,
         )
         s.elements = (*self.elements, element)
         s._occ = self._write_occ(element.cells, eid)
-        n_sides = np.bincount(lattice.orientation(sides[contact]), minlength=6).astype(np.int64)
-        touching = self._touching(element)
+        n_sides = np.bincount(shape.side_orientation[contact], minlength=6).astype(np.int64)
+        vc = tab.vertex_cells
+        ids = self._occ[vc[:, 0] + (dx + g), vc[:, 1] + (dy + g), vc[:, 2]]
+        touching = tuple(int(e) for e in np.unique(ids[ids >= 0]))
         # connection components
         comp = np.append(self._component, eid)
         if touching:
@@ -393,7 +446,7 @@ class Structure:
         s._region = np.append(self._region, region)
         closer = False
         if region >= 0:
-            pts = lattice.lattice_to_xy(element.boundary_vertices)
+            pts = tab.vertex_xy + shift_xy
             dstar = self.dstar.copy()
             for i, other in enumerate(self._region_points):
                 if i == region:
