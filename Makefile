@@ -19,7 +19,8 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
-	$(PY) benchmarks/bench_sim.py
+	$(PY) -m pip install --quiet -e '.[test,bench]'
+	$(PY) benchmarks/bench_sim.py --linprog
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache .hypothesis

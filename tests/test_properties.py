@@ -101,3 +101,14 @@ def test_releasing_never_stabilises(seed, n, gap):
     s = random_case(seed, n, gap)
     if not s.is_stable():
         assert not s.release_all().is_stable()
+
+
+@SETTINGS
+@cases
+def test_every_feasible_solution_meets_equalities_and_cones(seed, n, gap):
+    from test_physics import _check_solution
+
+    s = random_case(seed, n, gap)
+    res = s.stability(forces=True)
+    if res.stable:
+        _check_solution(s, res)
