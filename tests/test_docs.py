@@ -23,4 +23,4 @@ def test_docstring_examples():
 def test_readme_python_blocks_run():
     text = (ROOT / "README.md").read_text()
     for block in re.findall(r"```python\n(.*?)```", text, flags=re.DOTALL):
-        exec(compile(block, "README.md", "exec"), {})
+        exec(compile(block, "README.md", "exec"), {})  # noqa: S102 - README examples must run

@@ -75,8 +75,10 @@ def main() -> None:
     height = 240
     svg = [
         f'<svg xmlns="http://www.w3.org/2000/svg" width="{x:.0f}" height="{height}" viewBox="0 0 {x:.0f} {height}">',
-        '<defs><marker id="arrow" markerWidth="6" markerHeight="6" refX="5" refY="3" orient="auto">'
-        '<path d="M0,0 L6,3 L0,6 z" fill="#7fd66b"/></marker></defs>',
+        (
+            '<defs><marker id="arrow" markerWidth="6" markerHeight="6" refX="5" refY="3" orient="auto">'
+            '<path d="M0,0 L6,3 L0,6 z" fill="#7fd66b"/></marker></defs>'
+        ),
         f'<rect width="{x:.0f}" height="{height}" fill="white"/>',
         *body,
         "</svg>",
