@@ -9,7 +9,7 @@ STAMP := $(VENV)/.drystone-installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m pip install --quiet -e '.[test,graph]'
 	touch $(STAMP)
 
 demo: $(STAMP)

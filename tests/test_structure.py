@@ -123,3 +123,21 @@ def test_three_grounds_dstar_is_relaxed():
     assert d[0, 2] <= d[0, 1] + d[1, 2] + 1e-12
     s = s.place_relative(1, 0, H, 0, 0).structure
     assert s.n_grounds == 3 and not s.connected
+
+
+def test_obstacles_block_placements_but_touch_nothing():
+    s = two_triangles(3).add_obstacle([(6, 2, 0), (6, 2, 1)])
+    with pytest.raises(PlacementError) as e:
+        s.place(H, (6, 1))  # a hexagon covering (6, 2, 1)
+    assert e.value.status is PlacementStatus.COLLISION
+    assert s.element_of_cell(6, 2, 0) == -2
+    p = s.place_relative(1, 0, H, 0, 0)
+    assert all(t >= 0 for t in p.touching)
+    with pytest.raises(ValueError, match="before any block"):
+        p.structure.add_obstacle([(0, 5, 0)])
+
+
+def test_contacts_record_side_and_vertex_touches():
+    s = two_triangles(3).place_relative(1, 0, H, 0, 0).structure
+    s = s.place_relative(2, 0, H, 0, 5).structure.place_relative(3, 0, H, 0, 1).structure
+    assert set(s.contacts) == {(1, 2), (2, 3), (3, 4), (0, 4)}

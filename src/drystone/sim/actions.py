@@ -62,8 +62,9 @@ def placement_table(support: Shape, new: Shape) -> PlacementTable:
 
 
 @dataclass(frozen=True)
-class _CombinedTable:
-    """Placements of every shape of a tuple against one support shape, with the cells they cover."""
+class CombinedTable:
+    """Placements of every shape of a tuple against one support shape, with the cells they cover
+    (``C`` candidates, ordered by new shape, then k, j, i)."""
 
     shape: IntArray  # [C] index into the shapes tuple
     k: IntArray
@@ -74,7 +75,8 @@ class _CombinedTable:
 
 
 @lru_cache(maxsize=1024)
-def _combined_table(support: Shape, shapes: tuple[Shape, ...]) -> _CombinedTable:
+def combined_table(support: Shape, shapes: tuple[Shape, ...]) -> CombinedTable:
+    """The (cached) :class:`CombinedTable` of ``shapes`` against ``support``."""
     width = max(s.n_cells for s in shapes)
     parts = []
     for t, new in enumerate(shapes):
@@ -87,8 +89,8 @@ def _combined_table(support: Shape, shapes: tuple[Shape, ...]) -> _CombinedTable
         parts.append((np.full(c, t), table.k, table.support_side, table.new_side, table.delta, cells))
     if not parts:
         z = np.zeros(0, dtype=np.int64)
-        return _CombinedTable(z, z, z, z, np.zeros((0, 2), np.int64), np.zeros((0, width, 3), np.int64))
-    return _CombinedTable(*(np.concatenate([p[i] for p in parts]) for i in range(6)))
+        return CombinedTable(z, z, z, z, np.zeros((0, 2), np.int64), np.zeros((0, width, 3), np.int64))
+    return CombinedTable(*(np.concatenate([p[i] for p in parts]) for i in range(6)))
 
 
 @dataclass(frozen=True)
@@ -139,7 +141,7 @@ def feasible_placements(
         groups.setdefault(id(el.shape), (el.shape, []))[1].append(e)
     out: list[tuple[IntArray, IntArray, IntArray, IntArray, IntArray, IntArray, BoolArray]] = []
     for sup_shape, elems in groups.values():
-        table = _combined_table(sup_shape, shapes)
+        table = combined_table(sup_shape, shapes)
         c = len(table.k)
         if c == 0:
             continue

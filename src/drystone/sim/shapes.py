@@ -15,7 +15,7 @@ sides coincide; ``k = 0`` puts the new block on top of the support.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cache
+from functools import cache, cached_property
 
 import numpy as np
 
@@ -65,7 +65,7 @@ class Shape:
         """Number of triangles (the mass at density 1)."""
         return len(self.cells)
 
-    @property
+    @cached_property
     def key(self) -> frozenset[Cell]:
         """Translation-normalised cell set (anchor at the origin), for comparing shapes."""
         return _canonical_key(self.cells)

@@ -46,6 +46,8 @@ CLOSER_TOLERANCE = 1.0e-5
 CONNECTED_TOLERANCE = 1.0e-5
 """Distances below this count as contact."""
 
+_EMPTY = -1  # occupancy of an empty cell
+_OBSTACLE = -2  # occupancy of an obstacle cell (no element: no contact, no region)
 _GUARD = 2  # padding of the occupancy grid: neighbour and vertex lookups never leave the array
 
 # Cells incident to a lattice point (a, b): up (a,b), (a−1,b), (a,b−1); down (a,b), (a−1,b), (a−1,b+1).
@@ -164,6 +166,12 @@ def _shape_tables(shape: Shape, kernel: float) -> _ShapeTables:
     )
 
 
+@lru_cache(maxsize=4096)
+def _ground_shape(cells: tuple[tuple[int, int, int], ...]) -> Shape:
+    """The (cached) ground shape of cells given relative to their first cell."""
+    return make_shape(list(cells), name="ground", require_connected=False)
+
+
 _local = threading.local()
 
 
@@ -198,6 +206,7 @@ class Structure:
 
     __slots__ = (
         "_component",
+        "_contacts",
         "_occ",
         "_region",
         "_region_points",
@@ -207,12 +216,15 @@ class Structure:
         "holds",
         "model",
         "n_grounds",
+        "obstacles",
         "physics",
         "width",
     )
 
     width: int
     height: int
+    obstacles: IntArray
+    _contacts: tuple[tuple[int, int], ...]
     physics: Physics
     elements: tuple[Element, ...]
     n_grounds: int
@@ -242,6 +254,8 @@ class Structure:
         s._region_points = ()
         s.dstar = np.zeros((0, 0))
         s._component = np.zeros(0, dtype=np.int64)
+        s.obstacles = np.zeros((0, 3), dtype=np.int64)
+        s._contacts = ()
         return s
 
     def _copy(self) -> Structure:
@@ -270,8 +284,13 @@ class Structure:
         """Block ``index`` (placement order)."""
         return self.elements[self.n_grounds + index]
 
+    @property
+    def contacts(self) -> tuple[tuple[int, int], ...]:
+        """Pairs ``(older, newer)`` of element ids that touch (by side or only a vertex)."""
+        return self._contacts
+
     def element_of_cell(self, x: int, y: int, r: int) -> int:
-        """Element id occupying cell ``(x, y, r)``, or -1 (also outside the grid)."""
+        """Element id occupying cell ``(x, y, r)``; -1 when empty or outside, -2 for an obstacle."""
         if not (0 <= x < self.width and 0 <= y < self.height):
             return -1
         return int(self._occ[x + _GUARD, y + _GUARD, r])
@@ -286,7 +305,7 @@ class Structure:
         c = lattice.as_cells(cells)
         if not lattice.in_bounds(c, self.width, self.height):
             return PlacementStatus.OUT_OF_BOUNDS
-        if (self._occ[c[:, 0] + _GUARD, c[:, 1] + _GUARD, c[:, 2]] >= 0).any():
+        if (self._occ[c[:, 0] + _GUARD, c[:, 1] + _GUARD, c[:, 2]] != _EMPTY).any():
             return PlacementStatus.COLLISION
         return PlacementStatus.OK
 
@@ -299,7 +318,7 @@ class Structure:
         shape = self._occ.shape
         xi = np.clip(x + _GUARD, 0, shape[0] - 1)
         yi = np.clip(y + _GUARD, 0, shape[1] - 1)
-        free = self._occ[xi, yi, c[..., 2]] < 0
+        free = self._occ[xi, yi, c[..., 2]] == _EMPTY
         return np.asarray((inside & free).all(axis=-1))
 
     @property
@@ -331,11 +350,13 @@ class Structure:
         """
         if self.n_blocks:
             raise ValueError("grounds must be added before any block")
+        arr = lattice.as_cells(cells)
+        first = arr[0] if len(arr) else np.zeros(3, dtype=np.int64)
+        rel = tuple((int(x) - int(first[0]), int(y) - int(first[1]), int(r)) for x, y, r in arr)
         try:
-            shape = make_shape(cells, name="ground", require_connected=False)
+            shape = _ground_shape(rel)
         except ShapeError as exc:
             raise ValueError(f"ground {self.n_grounds}: {exc}") from None
-        first = lattice.as_cells(cells)[0]
         element = Element.at(shape, (int(first[0]), int(first[1])), friction, is_ground=True)
         status = self.check_cells(element.cells)
         if status is not PlacementStatus.OK:
@@ -358,6 +379,27 @@ class Structure:
         touching = self._touching(element)
         if touching:
             s._component = self._merged_component(s._component, eid, touching)
+            s._contacts = (*self._contacts, *((e, eid) for e in touching))
+        return s
+
+    def add_obstacle(self, cells: object) -> Structure:
+        """A structure in which ``cells`` are obstacles: no block may occupy them; they carry nothing
+        and touch nothing (they are not elements).
+
+        Raises:
+            ValueError: blocks were already placed, or the cells are outside the grid or occupied.
+        """
+        if self.n_blocks:
+            raise ValueError("obstacles must be added before any block")
+        c = lattice.as_cells(cells)
+        if len(c) and not np.isin(c[:, 2], (0, 1)).all():
+            raise ValueError("an obstacle cell's r must be 0 or 1")
+        status = self.check_cells(c)
+        if status is not PlacementStatus.OK:
+            raise ValueError(f"the obstacle is {status.value.replace('_', ' ')}")
+        s = self._copy()
+        s._occ = self._write_occ(c, _OBSTACLE)
+        s.obstacles = np.concatenate([self.obstacles, c])
         return s
 
     def _write_occ(self, cells: IntArray, eid: int) -> Int32Array:
@@ -438,6 +480,7 @@ class Structure:
         comp = np.append(self._component, eid)
         if touching:
             comp = self._merged_component(comp, eid, touching)
+            s._contacts = (*self._contacts, *((e, eid) for e in touching))
         s._component = comp
         # regions and d*
         side_regions = [int(self._region[e]) for e in sup_elem.tolist() if self._region[e] >= 0]

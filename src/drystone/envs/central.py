@@ -1,0 +1,170 @@
+"""The centralized environment (Gymnasium): one supervisor places blocks for N robots in turn."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from drystone.encoders.grid import grid_encoder
+from drystone.envs.actions import ActionSet
+from drystone.envs.core import BuildState, EnvConfig, sequential_step
+from drystone.sim.physics import StaticsSolver
+from drystone.tasks.layouts import Task
+
+
+def _n_regions(config: EnvConfig) -> int:
+    return config.layout.sample(np.random.default_rng(0)).structure.n_grounds
+
+
+class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
+    """Build a spanning structure with N robots acting in turn under one policy (thesis §3.2.4).
+
+    **Observation** ``{"observation": float32 [C, W+1, H+1], "action_mask": int8 [n]}``: the grid
+    encoding chosen by ``config.encoder`` (OI: 14 channels, OD: 6; see :mod:`drystone.encoders.grid`)
+    and the mask of legal actions (also in ``info["action_mask"]`` and :meth:`action_masks`).
+    Which robot acts is only in the mask: robots alternate ``0, 1, …`` and only the acting robot's half of
+    the action set is legal (as in the thesis).
+
+    **Action** ``Discrete(n)``: an index into the thesis's augmented base action set
+    (:mod:`drystone.envs.actions`): ``(robot, support type, new type, j, i, k)`` in ``"last"`` mode,
+    with a support-slot dimension in ``"any"`` mode.  Each action is the macro-action of thesis §3.2.4:
+    the robot lets go of its block, places a new block against the support and holds it.
+
+    **Reward** ``config.reward`` (default thesis Table 8: success +5, failure −2, closer +0.4, +0.05
+    per contact side, place −0.2).
+
+    **Termination**: failure (the release leaves an unstable structure, the block collides or leaves the
+    grid, or the action is not in the mask — an illegal action never raises) or success (all grounds
+    connected and the structure stands once every robot lets go; if it does not stand the robots keep
+    holding and the episode goes on). **Truncation** after ``config.max_blocks`` actions, unless
+    ``config.timeout_is_failure`` (the thesis's rule) makes it a terminating failure.
+
+    **Info** ``action_mask``, ``robot`` (to act next), ``event`` (``placed``, ``success``,
+    ``unstable_release``, ``collision``, ``out_of_bounds``, ``illegal``, ``timeout``,
+    ``no_legal_action``), ``gap``,
+    ``n_blocks``, ``success``.
+
+    Args:
+        config: an :class:`~drystone.envs.core.EnvConfig`; keyword arguments override its fields.
+        render_mode: ``None`` or ``"rgb_array"`` (a picture of the structure, forces included).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 3}
+
+    def __init__(self, config: EnvConfig | None = None, render_mode: str | None = None, **overrides: Any) -> None:
+        cfg = config or EnvConfig()
+        if overrides:
+            cfg = cfg.with_(**overrides)
+        self.config = cfg
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        n_regions = _n_regions(cfg)
+        self.action_set = ActionSet(
+            cfg.block_shapes, cfg.layout.ground_shapes(), cfg.n_robots, cfg.mode, cfg.max_blocks, n_regions
+        )
+        obstacles = bool(getattr(cfg.layout, "count", 0) or getattr(cfg.layout, "cells", ()))
+        self.encoder = (
+            grid_encoder(cfg.encoder, cfg.max_blocks, cfg.n_robots, n_regions, obstacles)
+            if cfg.encoder != "none" else None
+        )
+        w, h = cfg.layout.width, cfg.layout.height
+        obs_shape = self.encoder.shape(w, h) if self.encoder is not None else (0,)
+        self.observation_space = spaces.Dict(
+            {
+                "observation": spaces.Box(-1.0, 1.0, obs_shape, np.float32),
+                "action_mask": spaces.MultiBinary(self.action_set.n),
+            }
+        )
+        self.action_space = spaces.Discrete(self.action_set.n)
+        self.solver = StaticsSolver()
+        self.state: BuildState | None = None
+        self._mask = np.zeros(self.action_set.n, dtype=np.int8)
+
+    # ------------------------------------------------------------------ helpers
+    def _compute_mask(self) -> np.ndarray:
+        assert self.state is not None
+        st = self.state
+        return self.action_set.mask(st.structure, st.robot, st.task.start_ground, self.config.remove_colliding)
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        assert self.state is not None
+        obs = self.encoder(self.state) if self.encoder is not None else np.zeros((0,), np.float32)
+        return {"observation": obs, "action_mask": self._mask.copy()}
+
+    def _info(self, event: str = "reset", success: bool = False) -> dict[str, Any]:
+        assert self.state is not None
+        return {
+            "action_mask": self._mask.copy(),
+            "robot": self.state.robot,
+            "event": event,
+            "gap": self.state.task.gap,
+            "n_blocks": self.state.structure.n_blocks,
+            "success": success,
+        }
+
+    def action_masks(self) -> np.ndarray:
+        """The current mask as booleans (the sb3-contrib ``MaskablePPO`` convention)."""
+        return self._mask.astype(bool)
+
+    # ------------------------------------------------------------------ API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Start an episode on a task drawn from the layout.
+
+        Options: ``{"gap": g}`` picks the gap (layouts with ``make(gap)``), ``{"task": Task}`` a task.
+        """
+        super().reset(seed=seed)
+        options = options or {}
+        if "task" in options:
+            task: Task = options["task"]
+        elif "gap" in options:
+            make = getattr(self.config.layout, "make", None)
+            if make is None:
+                raise ValueError(f"the layout {type(self.config.layout).__name__} has no gaps to choose from")
+            task = make(int(options["gap"]))
+        else:
+            task = self.config.layout.sample(self.np_random)
+        self.state = BuildState(task.structure, task, robot=0, steps=0)
+        self._mask = self._compute_mask()
+        return self._obs(), self._info()
+
+    def step(self, action: int) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
+        """Act for the robot whose turn it is (see the class docstring)."""
+        if self.state is None or self.state.done:
+            raise RuntimeError("call reset() before step(): the episode has not started or has ended")
+        st = self.state
+        result = sequential_step(st, self.action_set, int(action), self._mask, self.solver)
+        reward = float(self.config.reward(result.outcome))
+        steps = st.steps + 1
+        terminated = result.outcome.failure or result.outcome.success
+        truncated = False
+        event: str = result.event
+        if not terminated and steps >= self.config.max_blocks:
+            if self.config.timeout_is_failure:
+                terminated, event = True, "timeout"
+                reward = float(self.config.reward(type(result.outcome)("place", failure=True)))
+            else:
+                truncated = True
+        self.state = BuildState(
+            result.structure, st.task, (st.robot + 1) % self.config.n_robots, steps, done=terminated or truncated
+        )
+        self._mask = np.zeros(self.action_set.n, dtype=np.int8) if terminated else self._compute_mask()
+        if not terminated and not self._mask.any():
+            # a dead end: the next robot cannot act (see drystone.envs.core)
+            terminated, truncated, event = True, False, "no_legal_action"
+            reward = float(self.config.reward(type(result.outcome)("place", failure=True)))
+            self.state = replace(self.state, done=True)
+        return self._obs(), reward, terminated, truncated, self._info(event, result.outcome.success)
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        """An ``[H, W, 3]`` uint8 picture of the structure (``render_mode="rgb_array"``)."""
+        if self.render_mode is None:
+            return None
+        assert self.state is not None
+        from drystone.render import structure_rgb
+
+        return structure_rgb(self.state.structure)

@@ -1,0 +1,238 @@
+"""The decentralized environment (PettingZoo ``ParallelEnv``): robots act at the same time.
+
+Fixes of the thesis code (facts §6.3, §11.7): the success test looks at every robot's validity (the
+code only looked at the last robot's); every robot's mask is computed from the same state before anyone
+acts; a failed release check leaves no stale variables (the round simply ends as a failure); the
+layouts are named for what they are (``CenteredGap`` is what the code called ``random_gap``).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from drystone.encoders.grid import grid_encoder
+from drystone.envs.actions import ActionSet
+from drystone.envs.core import BuildState, EnvConfig, place_block, release_for_placement, try_finish
+from drystone.sim.physics import StaticsSolver
+from drystone.tasks.layouts import Task
+from drystone.tasks.rewards import Aggregation, StepOutcome, aggregate
+
+
+class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
+    """Every robot chooses, at the same time, to place a block or to stay (thesis §3.2, exp 5.2).
+
+    **Agents** ``robot_0 … robot_{N−1}``.  **Observation** per agent: ``{"observation": float32
+    [C, W+1, H+1], "action_mask": int8 [n]}`` — the same grid for everyone, each agent's own mask.
+    **Action** per agent: ``Discrete(n)`` over the per-robot base action set
+    ``([M+R,] Tg+Tb, Tb+1, Smax_sup, Smax_new, 6)`` (:mod:`drystone.envs.actions`); new type ``Tb`` is
+    *stay* (index ``action_set.stay_index``, always legal).
+
+    **A round**: every mask is computed before anyone acts.  An action outside its mask is a failure of
+    that agent.  Every placing robot lets go of its block and the structure must still stand (one LP for
+    all releases; if it falls, every placing robot fails).  Then the robots place in index order — a block
+    that overlaps one placed earlier in the same round is a *dynamic collision* and fails.  After a round
+    without failure, if every ground is connected the robots let go; if the structure stands it is a
+    success for everyone.  Any failure ends the episode for every agent.  The step limit is
+    ``config.max_blocks`` rounds (truncation, or failure with ``timeout_is_failure``).
+
+    **Rewards**: each robot's modular reward (place −0.2 + closer + contact sides, stay −0.3, failure −2,
+    success +5 to everyone), then aggregated: ``"mean"`` (default: the thesis code's shared reward),
+    ``"sum"`` or ``"individual"``.
+
+    Args:
+        config: an :class:`~drystone.envs.core.EnvConfig` (default: exp 5.2's setup is
+            ``drystone.envs.registration.SETUPS["exp5.2"]``; here the plain default with ``mode="any"``
+            and collision removal).
+        aggregation: reward aggregation.
+        render_mode: ``None`` or ``"rgb_array"``.
+    """
+
+    metadata = {"name": "drystone_assembly_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
+
+    def __init__(
+        self,
+        config: EnvConfig | None = None,
+        aggregation: Aggregation = "mean",
+        render_mode: str | None = None,
+        **overrides: Any,
+    ) -> None:
+        cfg = config or EnvConfig(mode="any", remove_colliding=True)
+        if overrides:
+            cfg = cfg.with_(**overrides)
+        if aggregation not in ("mean", "sum", "individual"):
+            raise ValueError(f"aggregation must be 'mean', 'sum' or 'individual', got {aggregation!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.config = cfg
+        self.aggregation = aggregation
+        self.render_mode = render_mode
+        n_regions = cfg.layout.sample(np.random.default_rng(0)).structure.n_grounds
+        self.action_set = ActionSet(
+            cfg.block_shapes, cfg.layout.ground_shapes(), cfg.n_robots, cfg.mode, cfg.max_blocks, n_regions,
+            per_robot=True,
+        )
+        obstacles = bool(getattr(cfg.layout, "count", 0) or getattr(cfg.layout, "cells", ()))
+        self.encoder = (
+            grid_encoder(cfg.encoder, cfg.max_blocks, cfg.n_robots, n_regions, obstacles)
+            if cfg.encoder != "none" else None
+        )
+        self.possible_agents = [f"robot_{i}" for i in range(cfg.n_robots)]
+        self.agents: list[str] = []
+        w, h = cfg.layout.width, cfg.layout.height
+        self._obs_shape = self.encoder.shape(w, h) if self.encoder is not None else (0,)
+        self.solver = StaticsSolver()
+        self.state: BuildState | None = None
+        self._masks: dict[str, np.ndarray] = {}
+        self._rng = np.random.default_rng()
+
+    @functools.lru_cache(maxsize=None)  # noqa: B019 - one space object per agent, as PettingZoo expects
+    def observation_space(self, agent: str) -> spaces.Dict:
+        """Observation space of ``agent`` (the same for all)."""
+        return spaces.Dict(
+            {
+                "observation": spaces.Box(-1.0, 1.0, self._obs_shape, np.float32),
+                "action_mask": spaces.MultiBinary(self.action_set.n),
+            }
+        )
+
+    @functools.lru_cache(maxsize=None)  # noqa: B019
+    def action_space(self, agent: str) -> spaces.Discrete:
+        """Action space of ``agent`` (the same for all)."""
+        return spaces.Discrete(self.action_set.n)
+
+    def _robot(self, agent: str) -> int:
+        return self.possible_agents.index(agent)
+
+    def _compute_masks(self) -> dict[str, np.ndarray]:
+        assert self.state is not None
+        st = self.state
+        return {
+            a: self.action_set.mask(st.structure, self._robot(a), st.task.start_ground, self.config.remove_colliding)
+            for a in self.possible_agents
+        }
+
+    def _observations(self) -> dict[str, dict[str, np.ndarray]]:
+        assert self.state is not None
+        grid = self.encoder(self.state) if self.encoder is not None else np.zeros((0,), np.float32)
+        return {a: {"observation": grid, "action_mask": self._masks[a].copy()} for a in self.possible_agents}
+
+    def _infos(self, events: dict[str, str], success: bool) -> dict[str, dict[str, Any]]:
+        assert self.state is not None
+        return {
+            a: {
+                "action_mask": self._masks[a].copy(),
+                "event": events.get(a, "reset"),
+                "gap": self.state.task.gap,
+                "n_blocks": self.state.structure.n_blocks,
+                "success": success,
+            }
+            for a in self.possible_agents
+        }
+
+    def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Start an episode; options as :meth:`drystone.envs.central.AssemblyEnv.reset`."""
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        options = options or {}
+        if "task" in options:
+            task: Task = options["task"]
+        elif "gap" in options:
+            task = self.config.layout.make(int(options["gap"]))  # type: ignore[attr-defined]
+        else:
+            task = self.config.layout.sample(self._rng)
+        self.agents = list(self.possible_agents)
+        self.state = BuildState(task.structure, task, robot=-1, steps=0)
+        self._masks = self._compute_masks()
+        return self._observations(), self._infos({}, False)
+
+    def step(self, actions: dict[str, int]) -> tuple[dict[str, Any], dict[str, float], dict[str, bool], dict[str, bool], dict[str, Any]]:
+        """One simultaneous round (see the class docstring)."""
+        if self.state is None or not self.agents:
+            raise RuntimeError("call reset() before step(): the episode has not started or has ended")
+        st = self.state
+        aset = self.action_set
+        outcomes: dict[str, StepOutcome] = {}
+        events: dict[str, str] = {}
+        decoded = {}
+        for a in self.possible_agents:
+            act = int(actions.get(a, aset.stay_index))
+            if not (0 <= act < aset.n) or not self._masks[a][act]:
+                outcomes[a], events[a] = StepOutcome("place", failure=True), "illegal"
+                continue
+            d = aset.decode(st.structure, act, st.task.start_ground, robot=self._robot(a))
+            if d.stay:
+                outcomes[a], events[a] = StepOutcome("stay"), "stayed"
+            else:
+                decoded[a] = d
+        s = st.structure
+        failed = any(o.failure for o in outcomes.values())
+        if decoded and not failed:
+            s, ok = release_for_placement(s, [d.robot for d in decoded.values()], self.solver)
+            if not ok:
+                for a in decoded:
+                    outcomes[a], events[a] = StepOutcome("place", failure=True), "unstable_release"
+                failed = True
+        if not failed:
+            for a in sorted(decoded, key=self._robot):  # robot 0 places first
+                s, outcome, event = place_block(s, aset, decoded[a])
+                outcomes[a], events[a] = outcome, event
+                if outcome.failure:
+                    failed = True
+                    break
+            for a in decoded:  # robots after a failed placement did not get to place
+                outcomes.setdefault(a, StepOutcome("place"))
+                events.setdefault(a, "placed")
+        success = False
+        if not failed:
+            finished = try_finish(s, self.solver)
+            if finished is not None:
+                s, success = finished, True
+                outcomes = {a: replace(o, success=True) for a, o in outcomes.items()}
+                events = {a: "success" for a in outcomes}
+        steps = st.steps + 1
+        terminated = failed or success
+        truncated = False
+        if not terminated and steps >= self.config.max_blocks:
+            if self.config.timeout_is_failure:
+                terminated = True
+                outcomes = {a: StepOutcome(o.action, failure=True) for a, o in outcomes.items()}
+                events = {a: "timeout" for a in outcomes}
+            else:
+                truncated = True
+        raw = [self.config.reward(outcomes[a]) for a in self.possible_agents]
+        rewards = dict(zip(self.possible_agents, aggregate(raw, self.aggregation)))
+        self.state = BuildState(s, st.task, -1, steps, done=terminated or truncated)
+        self._masks = (
+            {a: np.zeros(aset.n, dtype=np.int8) for a in self.possible_agents} if terminated else self._compute_masks()
+        )
+        obs = self._observations()
+        infos = self._infos(events, success)
+        terms = {a: terminated for a in self.possible_agents}
+        truncs = {a: truncated for a in self.possible_agents}
+        if terminated or truncated:
+            self.agents = []
+        return obs, rewards, terms, truncs, infos
+
+    def render(self) -> np.ndarray | None:
+        """An ``[H, W, 3]`` uint8 picture of the structure (``render_mode="rgb_array"``)."""
+        if self.render_mode is None or self.state is None:
+            return None
+        from drystone.render import structure_rgb
+
+        return structure_rgb(self.state.structure)
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+def aec_env(**kwargs: Any) -> Any:
+    """The same game in PettingZoo's AEC form (through ``parallel_to_aec``)."""
+    from pettingzoo.utils.conversions import parallel_to_aec
+
+    return parallel_to_aec(AssemblyParallelEnv(**kwargs))
