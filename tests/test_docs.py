@@ -20,7 +20,7 @@ def test_docstring_examples():
     assert failed == 0
 
 
-def test_readme_python_blocks_run():
-    text = (ROOT / "README.md").read_text()
-    for block in re.findall(r"```python\n(.*?)```", text, flags=re.DOTALL):
-        exec(compile(block, "README.md", "exec"), {})  # noqa: S102 - README examples must run
+def test_readme_and_docs_python_blocks_run():
+    for path in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for block in re.findall(r"```python\n(.*?)```", path.read_text(), flags=re.DOTALL):
+            exec(compile(block, str(path), "exec"), {})  # noqa: S102 - documented examples must run
