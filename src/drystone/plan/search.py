@@ -1,0 +1,309 @@
+"""Search over the exact simulator: beam search with a transposition table and documented heuristics.
+
+The search space is the centralized game of :mod:`drystone.envs` (the same macro-action: the acting
+robot lets go of its block — the structure must stand — places a block against the last block or, in
+"any support" mode, against any element, and holds it; robots alternate).  Transitions are the
+simulator's verdicts, so every plan it returns is a legal, successful episode.
+
+Cheap filters run before any LP: a candidate placement must be inside the grid and collide with
+nothing (one vectorised occupancy lookup for all candidates).  Candidates are then ordered by the cheap
+part of the heuristic, and the LP (the next robot's release check: will the structure stand with only
+the new block held?) is solved for them in that order until ``children_per_node`` viable children are
+found.  A child that connects the grounds is tried without robots at once: if it stands, it is a plan.
+
+**Transposition table.** A node is keyed by its blocks (shape and position, as a set), the holds
+(which block each robot holds), the robot to act, and in "last block" mode the last block: the same
+placements reached in another order are one node, kept once with its shortest path.
+
+**Heuristic** (lower is better), every term weighted by :class:`Heuristic`:
+
+* ``dstar``: the free-air distance ``d*`` between the grounds after the placement (thesis §3.2.2) —
+  progress towards the other ground;
+* ``force``: the force the holding robot must apply at the next release, relative to its limit (from
+  the LP solution; a structure that needs little help is closer to standing alone);
+* ``sides``: minus the number of contact sides of the new block (more contact, more ways to carry load);
+* ``height``: the height of the new block's centroid above the floor, in side lengths.  Its default
+  weight is *negative*: rising first is what lets a cantilever built from one side turn into an arch
+  (the thesis's semicircle argument, §3.2.3); greedy progress along the floor builds straight chains,
+  which fall after four or five blocks.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from drystone.sim.actions import feasible_placements
+from drystone.sim.physics import StaticsSolver
+from drystone.sim.shapes import Shape
+from drystone.sim.structure import Structure
+
+Mode = Literal["last", "any"]
+
+
+@dataclass(frozen=True)
+class Heuristic:
+    """Weights of the heuristic terms (see the module docstring); 0 switches a term off."""
+
+    dstar: float = 1.0
+    force: float = 0.3
+    sides: float = 0.3
+    height: float = -0.6
+
+    def cheap(self, dstar: float, sides: int, height: float) -> float:
+        """The part known before any LP."""
+        return self.dstar * dstar - self.sides * sides + self.height * height
+
+
+@dataclass(frozen=True)
+class Move:
+    """One step of a plan: ``robot`` places ``shape`` (index into the block types) at ``offset``
+    against element ``support`` (relative placement ``k``, support side ``j``, new side ``i``)."""
+
+    robot: int
+    shape: int
+    offset: tuple[int, int]
+    support: int
+    k: int
+    support_side: int
+    new_side: int
+
+
+@dataclass
+class _Node:
+    structure: Structure
+    robot: int
+    depth: int
+    moves: tuple[Move, ...]
+    score: float
+
+
+@dataclass(frozen=True)
+class SearchStats:
+    """What a search cost.
+
+    Attributes:
+        solved: a plan was found.
+        nodes: nodes expanded.
+        generated: children evaluated with the LP.
+        lp_solves: LP solves (all kinds).
+        seconds: wall time until the search returned.
+        seconds_to_solution: wall time to the first plan (None without one).
+        best_dstar: smallest free-air distance between the grounds reached.
+        max_robot_force: largest robot force any viable node needed (how hard the robots worked).
+        merged: children dropped because their transposition key was already known.
+    """
+
+    solved: bool
+    nodes: int
+    generated: int
+    lp_solves: int
+    seconds: float
+    seconds_to_solution: float | None
+    best_dstar: float
+    max_robot_force: float
+    merged: int
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A successful construction: the moves, the final (released) structure, and the search's stats."""
+
+    moves: tuple[Move, ...]
+    structure: Structure
+    stats: SearchStats
+
+    @property
+    def n_blocks(self) -> int:
+        """Blocks used."""
+        return len(self.moves)
+
+
+@dataclass(frozen=True)
+class Child:
+    """A viable successor: the structure after ``move`` (the new block held), the robot to act next,
+    its heuristic score, and — when the move finishes the bridge — the released, standing structure."""
+
+    structure: Structure
+    robot: int
+    move: Move
+    score: float
+    finished: Structure | None = None
+
+
+@dataclass
+class Expander:
+    """Generates the viable children of a state (shared by every search in this package).
+
+    Args:
+        shapes: the block types.
+        mode: ``"last"`` or ``"any"`` support.
+        heuristic: weights of the heuristic.
+        start_ground: the ground the first block goes on in "last" mode.
+        seed: tie-breaking jitter.
+        solver: the LP solver (counts LP solves).
+    """
+
+    shapes: Sequence[Shape]
+    mode: Mode = "last"
+    heuristic: Heuristic = field(default_factory=Heuristic)
+    start_ground: int = 1
+    seed: int = 0
+    solver: StaticsSolver = field(default_factory=StaticsSolver)
+    generated: int = 0
+    merged: int = 0
+    best_dstar: float = math.inf
+    max_force: float = 0.0
+
+    def __post_init__(self) -> None:
+        self._rng = np.random.default_rng(self.seed)
+
+    def key(self, structure: Structure, robot: int) -> tuple[object, ...]:
+        """Transposition key of a node (see the module docstring)."""
+        blocks = [(b.shape.name, b.offset) for b in structure.blocks]
+        holds = tuple(blocks[h] if h >= 0 else None for h in structure.holds)
+        last = blocks[-1] if (self.mode == "last" and blocks) else None
+        return (frozenset(blocks), holds, robot, last)
+
+    def supports(self, s: Structure) -> list[int]:
+        """Elements the next block may be placed against."""
+        if self.mode == "last":
+            return [len(s.elements) - 1] if s.n_blocks else [self.start_ground % s.n_grounds]
+        return list(range(len(s.elements)))
+
+    def children(
+        self, s: Structure, robot: int, limit: int, seen: set[tuple[object, ...]] | None = None
+    ) -> list[Child]:
+        """Up to ``limit`` viable children, best heuristic first; a finishing child ends the list.
+
+        ``seen`` (a transposition table) is updated: a child whose key is in it is skipped.
+        """
+        h = self.heuristic
+        n_robots = len(s.holds)
+        fx, fy = s.physics.robot_max_force
+        force_limit = max(min(fx, fy), 1e-9)
+        released = s.release(robot) if s.holds[robot] >= 0 else s
+        fp = feasible_placements(released, self.shapes, self.supports(released))
+        if len(fp) == 0:
+            return []
+        placed = [
+            released.place(self.shapes[int(fp.shape[q])], (int(fp.offset[q, 0]), int(fp.offset[q, 1])), held_by=robot)
+            for q in range(len(fp))
+        ]
+        dstars = np.array([float(p.structure.dstar.max()) if p.structure.n_grounds > 1 else 0.0 for p in placed])
+        cheap = np.array(
+            [h.cheap(d, int(p.n_sides.sum()), float(p.structure.block(p.block).centroid[1])) for d, p in zip(dstars, placed)]
+        )
+        cheap += 1e-6 * self._rng.random(len(cheap))
+        nxt = (robot + 1) % n_robots
+        out: list[Child] = []
+        for q in np.argsort(cheap, kind="stable").tolist():
+            child = placed[q].structure
+            move = Move(
+                robot, int(fp.shape[q]), (int(fp.offset[q, 0]), int(fp.offset[q, 1])),
+                int(fp.support[q]), int(fp.k[q]), int(fp.support_side[q]), int(fp.new_side[q]),
+            )
+            if seen is not None:
+                key = self.key(child, nxt)
+                if key in seen:
+                    self.merged += 1
+                    continue
+                seen.add(key)
+            self.generated += 1
+            self.best_dstar = min(self.best_dstar, float(dstars[q]))
+            if child.connected:
+                free = child.release_all()
+                if free.is_stable(self.solver):
+                    return [Child(child, nxt, move, float(cheap[q]), free)]
+            # will it stand when the next robot lets go (only the new block held)?
+            after = child.release(nxt) if child.holds[nxt] >= 0 else child
+            res = after.stability(self.solver, forces=True)
+            if not res.stable:
+                continue
+            force = max(abs(v) for v in res.robot_force(robot)) / force_limit
+            self.max_force = max(self.max_force, force * force_limit)
+            out.append(Child(child, nxt, move, float(cheap[q]) + h.force * force))
+            if len(out) >= limit:
+                break
+        return out
+
+
+@dataclass
+class BeamSearch:
+    """Beam search over constructions (see the module docstring).
+
+    Args:
+        shapes: the block types.
+        mode: ``"last"`` or ``"any"`` support.
+        beam_width: nodes kept per depth.
+        children_per_node: viable children kept per expanded node.
+        max_blocks: depth limit.
+        heuristic: weights of the heuristic.
+        seed: tie-breaking jitter (the search is deterministic for a given seed).
+        start_ground: the ground the first block goes on in "last" mode.
+    """
+
+    shapes: Sequence[Shape]
+    mode: Mode = "last"
+    beam_width: int = 24
+    children_per_node: int = 6
+    max_blocks: int = 30
+    heuristic: Heuristic = field(default_factory=Heuristic)
+    seed: int = 0
+    start_ground: int = -1
+
+    def search(
+        self, start: Structure, time_budget: float = 60.0, node_budget: int = 100_000,
+        solver: StaticsSolver | None = None,
+    ) -> Plan | SearchStats:
+        """Search from ``start`` (grounds, no blocks); a :class:`Plan`, or the stats of a failure."""
+        solver = solver or StaticsSolver()
+        lp0 = solver.solves
+        t0 = time.perf_counter()
+        ex = Expander(self.shapes, self.mode, self.heuristic, self.start_ground % max(1, start.n_grounds),
+                      self.seed, solver)
+        ex.best_dstar = float(start.dstar.max()) if start.n_grounds > 1 else 0.0
+        seen: set[tuple[object, ...]] = {ex.key(start, 0)}
+        beam = [_Node(start, 0, 0, (), 0.0)]
+        nodes = 0
+
+        def stats(solved: bool, at: float | None) -> SearchStats:
+            return SearchStats(solved, nodes, ex.generated, solver.solves - lp0, time.perf_counter() - t0, at,
+                               0.0 if solved else ex.best_dstar, ex.max_force, ex.merged)
+
+        for depth in range(self.max_blocks):
+            children: list[tuple[float, int, _Node]] = []
+            for node in beam:
+                if time.perf_counter() - t0 > time_budget or nodes >= node_budget:
+                    break
+                nodes += 1
+                for c in ex.children(node.structure, node.robot, self.children_per_node, seen):
+                    moves = (*node.moves, c.move)
+                    if c.finished is not None:
+                        return Plan(moves, c.finished, stats(True, time.perf_counter() - t0))
+                    children.append((c.score, len(children), _Node(c.structure, c.robot, depth + 1, moves, c.score)))
+            if not children:
+                break
+            beam = [c[2] for c in heapq.nsmallest(self.beam_width, children, key=lambda c: (c[0], c[1]))]
+            if time.perf_counter() - t0 > time_budget or nodes >= node_budget:
+                break
+        return stats(False, None)
+
+
+def plan_gap_stats_line(stats: SearchStats) -> str:
+    """A one-line summary of search stats."""
+    sol = f"{stats.seconds_to_solution:.2f} s" if stats.seconds_to_solution is not None else "-"
+    return (
+        f"solved={stats.solved} nodes={stats.nodes} generated={stats.generated} lp={stats.lp_solves} "
+        f"merged={stats.merged} time={stats.seconds:.2f}s first={sol} best_d*={stats.best_dstar:.2f} "
+        f"max_force={stats.max_robot_force:.1f}"
+    )
+
+
+__all__ = ["BeamSearch", "Child", "Expander", "Heuristic", "Move", "Plan", "SearchStats"]

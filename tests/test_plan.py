@@ -1,0 +1,94 @@
+"""Planner: plans replay to success, small gaps are solved, transpositions merge, seeds reproduce."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import drystone.envs as de
+from drystone.plan import MCTS, BeamSearch, Expander, Plan, plan, plan_actions, plan_episode
+from drystone.sim import catalogue
+from drystone.sim.episode import replay
+
+
+def replay_in_env(setup: str, gap: int, found: Plan, mode: str = "last") -> dict:
+    env = de.AssemblyEnv(de.make_config(setup, mode=mode))
+    env.reset(seed=0, options={"gap": gap})
+    info = {}
+    actions = plan_actions(found, env)
+    for t, a in enumerate(actions):
+        assert env._mask[a] == 1, f"step {t}: the planned action is not in the mask"
+        _, reward, terminated, truncated, info = env.step(a)
+        assert not truncated
+        assert terminated == (t == len(actions) - 1), f"step {t}: {info['event']}"
+    return info
+
+
+@pytest.mark.parametrize("gap", range(1, 7))
+def test_beam_search_solves_small_gaps_on_exp51_and_replays(gap):
+    cfg = de.make_config("exp5.1")
+    task = cfg.layout.make(gap)
+    result = plan(task.structure, cfg.block_shapes, start_ground=task.start_ground, budget=30, algorithm="beam")
+    assert result.plan is not None, f"gap {gap} not solved: {result.attempts}"
+    assert replay_in_env("exp5.1", gap, result.plan)["event"] == "success"
+    assert result.plan.structure.connected and result.plan.structure.is_stable()
+
+
+def test_mcts_plans_replay_too():
+    cfg = de.make_config("exp5.3")
+    task = cfg.layout.make(5)
+    found = MCTS(cfg.block_shapes, start_ground=task.start_ground, seed=1).search(task.structure, time_budget=30)
+    assert isinstance(found, Plan)
+    assert replay_in_env("exp5.3", 5, found)["event"] == "success"
+
+
+def test_any_support_mode_plans_replay():
+    cfg = de.make_config("exp5.1", mode="any")
+    task = cfg.layout.make(4)
+    result = plan(task.structure, cfg.block_shapes, mode="any", start_ground=task.start_ground, budget=30)
+    assert result.plan is not None
+    assert replay_in_env("exp5.1", 4, result.plan, mode="any")["event"] == "success"
+
+
+def test_same_seed_same_plan():
+    cfg = de.make_config("exp5.3")
+    task = cfg.layout.make(7)
+    a = plan(task.structure, cfg.block_shapes, start_ground=task.start_ground, budget=30, seed=3)
+    b = plan(task.structure, cfg.block_shapes, start_ground=task.start_ground, budget=30, seed=3)
+    assert a.plan is not None and b.plan is not None
+    assert a.plan.moves == b.plan.moves
+
+
+def test_transposition_key_merges_two_orders():
+    cfg = de.make_config("exp5.1")
+    s = cfg.layout.make(8).structure
+    h = catalogue("hexagon")
+    one = s.place(h, (3, 0)).structure.place(h, (8, 0)).structure
+    two = s.place(h, (8, 0)).structure.place(h, (3, 0)).structure
+    ex = Expander(cfg.block_shapes, mode="any")
+    assert ex.key(one, 0) == ex.key(two, 0)
+    assert ex.key(one, 0) != ex.key(one, 1)
+    assert Expander(cfg.block_shapes, mode="last").key(one, 0) != Expander(cfg.block_shapes, mode="last").key(two, 0)
+    # and the search uses it: in "any" mode many children are merged
+    res = BeamSearch(cfg.block_shapes, mode="any", beam_width=8, max_blocks=3).search(s, time_budget=20)
+    stats = res.stats if isinstance(res, Plan) else res
+    assert stats.merged > 0
+
+
+def test_plan_episode_replays_to_success():
+    cfg = de.make_config("exp5.3")
+    task = cfg.layout.make(10)
+    result = plan(task.structure, cfg.block_shapes, start_ground=task.start_ground, budget=60)
+    assert result.plan is not None
+    spec = plan_episode(task.structure, result.plan, cfg.block_shapes, gap=10, source="drystone plan")
+    rep = replay(spec)
+    assert rep.outcome.value == "success"
+    assert len(spec.actions) == result.plan.n_blocks
+
+
+def test_unsolvable_budget_reports_stats():
+    cfg = de.make_config("exp5.3")
+    task = cfg.layout.make(19)
+    result = plan(task.structure, cfg.block_shapes, start_ground=task.start_ground, budget=0.05)
+    assert result.plan is None and result.attempts
+    assert np.isfinite(result.attempts[0].best_dstar)
