@@ -1,0 +1,91 @@
+"""``drystone plan``: plan a bridge with the exact simulator and write it as an episode."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+PLAN_HELP = """\
+Plan a bridge across a gap by searching with the exact simulator (beam search and MCTS, see
+docs/results.md), verify it by replaying it, and write it as a drystone.episode/1 file.
+
+The setup is one of the environments' named setups (quick, exp5.1, exp5.2, exp5.3); the gap must be in
+its range.  --mode last places every block against the last one (the thesis's macro-action), --mode
+any against any ground or block.  Exit status 0 when a plan was found and replays to a success, 1 when
+none was found within the budget (the reason is printed), 2 for bad arguments.
+"""
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from drystone.envs.registration import make_config
+    from drystone.plan.planner import plan, plan_episode
+    from drystone.sim.episode import replay, write_episode
+
+    try:
+        cfg = make_config(args.setup)
+    except KeyError as exc:
+        print(f"drystone plan: {exc.args[0]}", file=sys.stderr)
+        return 2
+    layout = cfg.layout
+    make = getattr(layout, "make", None)
+    lo, hi = getattr(layout, "gaps", (None, None))
+    if make is None or lo is None or not lo <= args.gap <= hi:
+        print(f"drystone plan: --gap must be in {lo}..{hi} for setup {args.setup}", file=sys.stderr)
+        return 2
+    if args.budget <= 0:
+        print("drystone plan: --budget must be a positive number of seconds", file=sys.stderr)
+        return 2
+    task = make(args.gap)
+    result = plan(
+        task.structure, cfg.block_shapes, mode=args.mode, start_ground=task.start_ground, budget=args.budget,
+        seed=args.seed, algorithm=args.algorithm, max_blocks=cfg.max_blocks,
+    )
+    if result.plan is None:
+        best = min(a.best_dstar for a in result.attempts) if result.attempts else float("nan")
+        force = max((a.max_robot_force for a in result.attempts), default=0.0)
+        print(
+            f"no plan within {args.budget:.0f} s: {result.nodes} nodes, {result.lp_solves} LP solves; "
+            f"closest approach d* = {best:.2f}, largest robot force needed {force:.1f}",
+            file=sys.stderr,
+        )
+        return 1
+    found = result.plan
+    spec = plan_episode(
+        task.structure, found, cfg.block_shapes, title=f"{args.setup}, gap {args.gap}: {found.n_blocks} blocks",
+        source="drystone plan", gap=args.gap, setup=args.setup, mode=args.mode, seed=args.seed,
+    )
+    rep = replay(spec)
+    if rep.outcome.value != "success":  # pragma: no cover - the planner only returns verified plans
+        print("drystone plan: internal error: the plan does not replay to a success", file=sys.stderr)
+        return 1
+    out = write_episode(spec, args.output)
+    print(
+        f"gap {args.gap} ({args.setup}, {args.mode}): {found.n_blocks} blocks, {result.nodes} nodes, "
+        f"{result.lp_solves} LP solves, {result.seconds:.2f} s -> {out}"
+    )
+    for extra in (args.gif, args.html):
+        if extra:
+            from drystone.render import RenderOptions, save_animation
+
+            path = save_animation(rep, extra, RenderOptions(forces=True))
+            print(f"animation: {path}")
+    return 0
+
+
+def add_commands(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Register ``plan`` on the main parser's subcommands."""
+    p = subparsers.add_parser(
+        "plan", help="plan a bridge with the exact simulator and write it as an episode",
+        description=PLAN_HELP, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--gap", type=int, required=True, help="gap to bridge, in side lengths")
+    p.add_argument("--setup", default="exp5.3", help="named setup: quick, exp5.1, exp5.2, exp5.3 (default exp5.3)")
+    p.add_argument("--mode", choices=("last", "any"), default="last", help="support: the last block (default) or any element")
+    p.add_argument("--budget", type=float, default=60.0, help="seconds for the whole search (default 60)")
+    p.add_argument("--seed", type=int, default=0, help="seed (the search is deterministic for a seed)")
+    p.add_argument("--algorithm", choices=("portfolio", "beam", "mcts"), default="portfolio", help="search (default portfolio)")
+    p.add_argument("-o", "--output", type=Path, required=True, help="episode file to write (JSON)")
+    p.add_argument("--gif", type=Path, help="also write an animated GIF")
+    p.add_argument("--html", type=Path, help="also write a self-contained HTML animation")
+    p.set_defaults(func=_cmd_plan)
