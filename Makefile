@@ -12,8 +12,14 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test,graph]'
 	touch $(STAMP)
 
+DEMO_EPISODE := examples/episodes/arch-gap3.json
+
 demo: $(STAMP)
 	$(VENV)/bin/drystone check examples/*.json
+	mkdir -p out
+	$(VENV)/bin/drystone render $(DEMO_EPISODE) -o out/demo.gif --forces --crop
+	$(VENV)/bin/drystone render $(DEMO_EPISODE) -o out/demo.html --forces --crop --colorbar
+	@echo "demo: the animation of $(DEMO_EPISODE) is in out/demo.gif and out/demo.html (open it in a browser; it works offline)"
 
 test: $(STAMP)
 	$(PY) -m pytest -q
@@ -21,6 +27,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[test,bench]'
 	$(PY) benchmarks/bench_sim.py --linprog
+	$(PY) benchmarks/bench_render.py
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache .hypothesis

@@ -13,6 +13,28 @@ Quick example (a hexagon on a single-triangle ground carries its weight 6 on two
 """
 
 from drystone.sim.actions import FeasiblePlacements, feasible_placements
+from drystone.sim.episode import (
+    EPISODE_FORMAT,
+    Action,
+    ActionKind,
+    EpisodeFileError,
+    EpisodeOutcome,
+    EpisodeRecorder,
+    EpisodeSpec,
+    Frame,
+    Outcome,
+    Placement,
+    Replay,
+    dumps_episode,
+    episode_from_setup,
+    episode_from_structures,
+    episode_to_dict,
+    load_episode,
+    loads_episode,
+    parse_episode,
+    replay,
+    write_episode,
+)
 from drystone.sim.fileio import (
     FORMAT,
     StructureFileError,
@@ -43,9 +65,13 @@ from drystone.sim.structure import (
 )
 
 __all__ = [
-    "BLOCK_NAMES", "FORMAT", "ContactForces", "Element", "FailurePoint", "FeasiblePlacements",
-    "Physics", "Placed", "PlacementError", "PlacementStatus", "Shape", "ShapeError", "StaticsModel",
-    "StaticsResult", "StaticsSolver", "Status", "Structure", "StructureFileError", "StructureSpec",
-    "build", "catalogue", "default_solver", "feasible_placements", "loads_structure", "make_shape",
-    "mirrored_name", "parse_structure", "structure_to_dict", "verdict",
+    "BLOCK_NAMES", "EPISODE_FORMAT", "FORMAT", "Action", "ActionKind", "ContactForces", "Element",
+    "EpisodeFileError", "EpisodeOutcome", "EpisodeRecorder", "EpisodeSpec", "FailurePoint",
+    "FeasiblePlacements", "Frame", "Outcome", "Physics", "Placed", "Placement", "PlacementError",
+    "PlacementStatus", "Replay", "Shape", "ShapeError", "StaticsModel", "StaticsResult", "StaticsSolver",
+    "Status", "Structure", "StructureFileError", "StructureSpec", "build", "catalogue", "default_solver",
+    "dumps_episode", "episode_from_setup", "episode_from_structures", "episode_to_dict",
+    "feasible_placements", "load_episode", "loads_episode", "loads_structure", "make_shape",
+    "mirrored_name", "parse_episode", "parse_structure", "replay", "structure_to_dict", "verdict",
+    "write_episode"
 ]
