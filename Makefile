@@ -12,14 +12,12 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test,graph]'
 	touch $(STAMP)
 
-DEMO_EPISODE := examples/episodes/arch-gap3.json
-
 demo: $(STAMP)
 	$(VENV)/bin/drystone check examples/*.json
 	mkdir -p out
-	$(VENV)/bin/drystone render $(DEMO_EPISODE) -o out/demo.gif --forces --crop
-	$(VENV)/bin/drystone render $(DEMO_EPISODE) -o out/demo.html --forces --crop --colorbar
-	@echo "demo: the animation of $(DEMO_EPISODE) is in out/demo.gif and out/demo.html (open it in a browser; it works offline)"
+	$(VENV)/bin/drystone plan --gap 10 --setup exp5.3 --budget 60 -o out/bridge-gap10.json \
+		--gif out/bridge-gap10.gif --html out/bridge-gap10.html
+	@echo "demo: the planned bridge is in out/bridge-gap10.json; its animation in out/bridge-gap10.gif and out/bridge-gap10.html (opens offline in a browser)"
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -9,7 +9,7 @@ from gymnasium.utils.env_checker import check_env
 
 import drystone.envs as de
 from drystone.envs.actions import Decoded
-from drystone.sim import PlacementStatus, catalogue
+from drystone.sim import PlacementStatus
 from drystone.tasks.layouts import KNOWN_RECIPES, FixedLayout, MultiGap, Obstacles, RandomGap, RandomTargets
 
 IDS = list(de.IDS)
@@ -327,3 +327,15 @@ def test_unknown_block_name_is_a_clear_error():
         de.make_config("exp5.1", blocks=("pentagon",))
     with pytest.raises(KeyError, match="known"):
         de.make_config("exp9")
+
+
+def test_render_mode_rgb_array():
+    env = gym.make("drystone/Quick-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
+    assert frame.std() > 0
+    check_env(env.unwrapped)
+    penv = de.parallel_env("quick", render_mode="rgb_array")
+    penv.reset(seed=0)
+    assert penv.render().shape == frame.shape

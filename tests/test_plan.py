@@ -92,3 +92,28 @@ def test_unsolvable_budget_reports_stats():
     result = plan(task.structure, cfg.block_shapes, start_ground=task.start_ground, budget=0.05)
     assert result.plan is None and result.attempts
     assert np.isfinite(result.attempts[0].best_dstar)
+
+
+def test_plan_cli_writes_a_verified_episode(tmp_path, capsys):
+    from drystone.cli import main
+    from drystone.sim.episode import load_episode
+
+    out = tmp_path / "bridge.json"
+    assert main(["plan", "--gap", "4", "--setup", "exp5.1", "-o", str(out), "--budget", "30"]) == 0
+    assert "4 blocks" in capsys.readouterr().out
+    assert replay(load_episode(out)).outcome.value == "success"
+    assert main(["plan", "--gap", "40", "--setup", "exp5.1", "-o", str(out)]) == 2
+    assert "--gap must be in 1..10" in capsys.readouterr().err
+    assert main(["plan", "--gap", "3", "--setup", "nope", "-o", str(out)]) == 2
+    assert main(["plan", "--gap", "19", "--setup", "exp5.3", "-o", str(tmp_path / "x.json"), "--budget", "0.05"]) == 1
+    assert "closest approach" in capsys.readouterr().err
+
+
+def test_plan_help_documents_the_options(capsys):
+    from drystone.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["plan", "--help"])
+    text = capsys.readouterr().out
+    for word in ("--gap", "--setup", "--mode", "--budget", "--seed", "--gif", "--html", "drystone.episode/1"):
+        assert word in text

@@ -6,14 +6,19 @@ Both come from shipped files, drawn by ``drystone.render``:
   arch across gap 3, standing only because robot 0 holds the last hexagon (its dot), with the contact
   forces, weights and the robot's force, and the load colour bar;
 * ``docs/figures/arch-gap3.gif`` — ``examples/episodes/arch-gap3.json``: two robots alternate to build
-  the linkh–hexagon–linkh arch across gap 3, each outline showing where the next block goes.
+  the linkh–hexagon–linkh arch across gap 3, each outline showing where the next block goes;
+* ``docs/figures/bridge-gap10.gif`` — the planner's bridge across gap 10 on the exp 5.3 setup
+  (``drystone plan --gap 10 --setup exp5.3``, seed 0), built block by block by the two robots;
+* ``docs/figures/bridge-gap19.png`` — the longest bridge: the planner's plan for gap 19 (docs/results.md).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from drystone.render import RenderOptions, save_animation, structure_picture
+from drystone.envs import make_config
+from drystone.plan import plan, plan_episode
+from drystone.render import RenderOptions, frame_picture, save_animation, structure_picture
 from drystone.sim import build, load_episode, loads_structure, replay
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -35,7 +40,21 @@ def main() -> None:
     gif = save_animation(
         rep, FIGURES / "arch-gap3.gif", RenderOptions(size=SIZE, dpi=DPI, forces=True, crop=True), fps=1.0
     )
-    for path in (png, gif):
+    cfg = make_config("exp5.3")
+    outputs = [png, gif]
+    for gap in (10, 19):
+        task = cfg.layout.make(gap)
+        found = plan(task.structure, cfg.block_shapes, start_ground=task.start_ground, budget=60, seed=0).plan
+        assert found is not None, f"no plan for gap {gap}"
+        rep = replay(plan_episode(task.structure, found, cfg.block_shapes, title=f"gap {gap}, planned"))
+        wide = RenderOptions(size=(960, 440), dpi=110.0, forces=True, crop=True)
+        if gap == 10:
+            outputs.append(save_animation(rep, FIGURES / "bridge-gap10.gif", wide, fps=1.5))
+        else:
+            opts = RenderOptions(size=(960, 440), dpi=110.0, forces=True, crop=True, colorbar=True)
+            pic = frame_picture(rep.frames[-1], opts)
+            outputs.append(pic.save(FIGURES / "bridge-gap19.png"))
+    for path in outputs:
         print(f"wrote {path.relative_to(ROOT)}")
 
 

@@ -309,6 +309,9 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--fps", type=float, default=2.0,
                         help="animation speed in frames per second (default 2)")
     render.set_defaults(func=_cmd_render)
+    from drystone.plan.cli import add_commands as add_plan_commands
+
+    add_plan_commands(sub)
     return parser
 
 

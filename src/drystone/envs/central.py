@@ -165,6 +165,7 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         if self.render_mode is None:
             return None
         assert self.state is not None
-        from drystone.render import structure_rgb
+        from drystone.render import RenderOptions, structure_picture
 
-        return structure_rgb(self.state.structure)
+        rgb: np.ndarray = structure_picture(self.state.structure, RenderOptions(forces=True, crop=True)).rgb()
+        return rgb

@@ -24,9 +24,8 @@ from typing import Literal
 import numpy as np
 
 from drystone.envs.actions import ActionSet, Decoded, Mode
-from drystone.sim.physics import Physics
+from drystone.sim.physics import Physics, StaticsSolver
 from drystone.sim.shapes import Shape, catalogue
-from drystone.sim.physics import StaticsSolver
 from drystone.sim.structure import PlacementError, Structure
 from drystone.tasks.layouts import Layout, RandomGap, Task
 from drystone.tasks.rewards import ModularReward, RewardFn, StepOutcome

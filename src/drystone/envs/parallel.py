@@ -91,7 +91,7 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
         self._masks: dict[str, np.ndarray] = {}
         self._rng = np.random.default_rng()
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019 - one space object per agent, as PettingZoo expects
+    @functools.cache  # noqa: B019 - one space object per agent, as PettingZoo expects
     def observation_space(self, agent: str) -> spaces.Dict:
         """Observation space of ``agent`` (the same for all)."""
         return spaces.Dict(
@@ -101,7 +101,7 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
             }
         )
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019
+    @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Discrete:
         """Action space of ``agent`` (the same for all)."""
         return spaces.Discrete(self.action_set.n)
@@ -223,9 +223,10 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
         """An ``[H, W, 3]`` uint8 picture of the structure (``render_mode="rgb_array"``)."""
         if self.render_mode is None or self.state is None:
             return None
-        from drystone.render import structure_rgb
+        from drystone.render import RenderOptions, structure_picture
 
-        return structure_rgb(self.state.structure)
+        rgb: np.ndarray = structure_picture(self.state.structure, RenderOptions(forces=True, crop=True)).rgb()
+        return rgb
 
     def close(self) -> None:
         """Nothing to release."""

@@ -68,7 +68,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         if extra:
             from drystone.render import RenderOptions, save_animation
 
-            path = save_animation(rep, extra, RenderOptions(forces=True))
+            opts = RenderOptions(size=(960, 540), forces=True, crop=True, colorbar=extra.suffix == ".html")
+            path = save_animation(rep, extra, opts)
             print(f"animation: {path}")
     return 0
 
