@@ -68,7 +68,7 @@ from typing import Any
 
 from drystone.sim import fileio
 from drystone.sim.physics import FailurePoint, Physics, StaticsResult, StaticsSolver, Status
-from drystone.sim.shapes import BLOCK_NAMES, Shape, ShapeError, catalogue, make_shape, match_translation
+from drystone.sim.shapes import BLOCK_NAMES, Shape
 from drystone.sim.structure import Element, PlacementError, PlacementStatus, Structure, default_solver
 from drystone.sim.types import Cell, IntArray
 
@@ -258,28 +258,9 @@ def _parse_placement(v: object, where: str) -> Placement:
         )
     try:
         cells = fileio._cells(v.get("cells"), where)
+        shape, offset = fileio.block_shape(cells, v.get("shape"), where)
     except fileio.StructureFileError as exc:
         raise _err(exc) from None
-    name = v.get("shape")
-    if name is None:
-        try:
-            shape = make_shape(cells)
-        except ShapeError as exc:
-            raise EpisodeFileError(f"{where}: {exc}") from None
-        offset = (cells[0][0], cells[0][1])
-    else:
-        if not isinstance(name, str) or name not in BLOCK_NAMES:
-            raise EpisodeFileError(
-                f"{where}: unknown shape {json.dumps(name)}; known: {', '.join(BLOCK_NAMES)} "
-                "(or omit 'shape' for a custom block)"
-            )
-        shape = catalogue(name)
-        found = match_translation(shape, cells)
-        if found is None:
-            raise EpisodeFileError(
-                f"{where}: cells do not form a {name!r} (the catalogue shape translated, any order)"
-            )
-        offset = found
     fr = v.get("friction")
     if fr is not None and not (fileio._is_num(fr) and fr >= 0):
         raise EpisodeFileError(f"{where}: friction must be a number >= 0")

@@ -105,6 +105,31 @@ def _cells(v: object, where: str) -> tuple[Cell, ...]:
     return tuple(out)
 
 
+def block_shape(cells: tuple[Cell, ...], name: object, where: str) -> tuple[Shape, tuple[int, int]]:
+    """The shape and anchor offset of a block given by its ``cells`` and optional catalogue ``name``.
+
+    Raises:
+        StructureFileError: unknown name, cells that are not that shape, or a custom block that is not
+            edge-connected (the message starts with ``where``).
+    """
+    if name is None:
+        try:
+            shape = make_shape(cells)
+        except ShapeError as exc:
+            raise StructureFileError(f"{where}: {exc}") from None
+        return shape, (cells[0][0], cells[0][1])
+    if not isinstance(name, str) or name not in BLOCK_NAMES:
+        raise StructureFileError(
+            f"{where}: unknown shape {json.dumps(name)}; known: {', '.join(BLOCK_NAMES)} "
+            "(or omit 'shape' for a custom block)"
+        )
+    shape = catalogue(name)
+    found = match_translation(shape, cells)
+    if found is None:
+        raise StructureFileError(f"{where}: cells do not form a {name!r} (the catalogue shape translated, any order)")
+    return shape, found
+
+
 def _unknown(d: dict[str, Any], allowed: set[str], where: str) -> None:
     extra = sorted(set(d) - allowed)
     if extra:
@@ -197,26 +222,7 @@ def parse_structure(data: object) -> StructureSpec:
             raise StructureFileError(f"{where}: must be an object with 'cells'")
         _unknown(b, _BLOCK_KEYS, where)
         cells = _cells(b.get("cells"), where)
-        name = b.get("shape")
-        if name is None:
-            try:
-                shape = make_shape(cells)
-            except ShapeError as exc:
-                raise StructureFileError(f"{where}: {exc}") from None
-            offset = (cells[0][0], cells[0][1])
-        else:
-            if not isinstance(name, str) or name not in BLOCK_NAMES:
-                raise StructureFileError(
-                    f"{where}: unknown shape {json.dumps(name)}; known: {', '.join(BLOCK_NAMES)} "
-                    "(or omit 'shape' for a custom block)"
-                )
-            shape = catalogue(name)
-            found = match_translation(shape, cells)
-            if found is None:
-                raise StructureFileError(
-                    f"{where}: cells do not form a {name!r} (the catalogue shape translated, any order)"
-                )
-            offset = found
+        shape, offset = block_shape(cells, b.get("shape"), where)
         held = b.get("held_by")
         if held is not None:
             if not _is_int(held) or not 0 <= held < physics.robots:
