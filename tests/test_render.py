@@ -512,3 +512,21 @@ def test_render_rejects_malformed_input_with_exit_2(
 def test_render_missing_file(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     code, _, err = render(capsys, str(tmp_path / "none.json"), "-o", str(tmp_path / "x.png"))
     assert code == 2 and "No such file" in err
+
+
+def test_obstacles_are_drawn():
+    import numpy as np
+
+    from drystone.render import RenderOptions, structure_picture
+    from drystone.sim import Structure
+
+    s = Structure.empty(12, 8).add_ground([(2, 0, 1)]).add_ground([(9, 0, 1)])
+    plain = structure_picture(s, RenderOptions(size=(360, 240))).rgb()
+    with_obstacles = s.add_obstacle([(5, 3, 0), (5, 3, 1), (6, 3, 0)])
+    pic = structure_picture(with_obstacles, RenderOptions(size=(360, 240)))
+    rgb = pic.rgb()
+    assert (rgb != plain).any(axis=2).sum() > 200  # a visible patch where the obstacles are
+    from drystone.sim import lattice
+
+    x, y = pic.pixel(lattice.cell_centroids(np.array([[5, 3, 0]]))[0])
+    assert tuple(rgb[int(y), int(x)]) != (255, 255, 255)

@@ -292,6 +292,13 @@ def draw_scene(
             PolyCollection(_seq(tris), facecolors=st.ground, edgecolors=st.ground, linewidths=0.4, zorder=1)
         )
 
+    if len(s.obstacles):
+        tris = lattice.cell_vertices(s.obstacles)
+        ax.add_collection(
+            PolyCollection(_seq(tris), facecolors=st.obstacle, edgecolors=st.obstacle_edge, hatch="xx",
+                           linewidths=0.6, zorder=1)
+        )
+
     loads = block_loads(scene)
     if s.n_blocks:
         colours = st.load_colours(loads)

@@ -44,6 +44,7 @@ class Style:
 
     Attributes:
         ground: fill of ground cells.
+        obstacle, obstacle_edge: fill and hatch colour of obstacle cells (no block may occupy them).
         load_cmap: colour map name of the block fill (0 = no force, 1 = the robot limit).
         outline: colour of block and ground outer sides; ``outline_width`` in points.
         grid: colour of the isometric grid lines.
@@ -59,6 +60,8 @@ class Style:
     """
 
     ground: str = "darkslategrey"
+    obstacle: str = "#e8d8d0"
+    obstacle_edge: str = "#8b3a3a"
     load_cmap: str = "plasma"
     outline: str = "#a9a9a9"
     outline_width: float = 1.0
