@@ -117,3 +117,14 @@ def test_plan_help_documents_the_options(capsys):
     text = capsys.readouterr().out
     for word in ("--gap", "--setup", "--mode", "--budget", "--seed", "--gif", "--html", "drystone.episode/1"):
         assert word in text
+
+
+def test_demonstrations_are_environment_transitions():
+    from drystone.plan.demos import demonstrations
+
+    cfg = de.make_config("exp5.1")
+    trans = list(demonstrations(cfg, gaps=[2, 4], budget=20))
+    assert trans and trans[-1].done and trans[-1].reward > 4  # ends in the success bonus
+    assert all(t.mask[t.action] == 1 for t in trans)
+    assert sum(t.done for t in trans) == 2
+    assert trans[0].obs.shape == (14, 21, 16)
