@@ -36,6 +36,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.budget <= 0:
         print("drystone plan: --budget must be a positive number of seconds", file=sys.stderr)
         return 2
+    for opt, path, suffix in (("--gif", args.gif, ".gif"), ("--html", args.html, ".html")):
+        if path is not None and path.suffix.lower() != suffix:
+            print(f"drystone plan: {opt} needs a file name ending in {suffix}, got {path}", file=sys.stderr)
+            return 2
     task = make(args.gap)
     result = plan(
         task.structure, cfg.block_shapes, mode=args.mode, start_ground=task.start_ground, budget=args.budget,
@@ -59,7 +63,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if rep.outcome.value != "success":  # pragma: no cover - the planner only returns verified plans
         print("drystone plan: internal error: the plan does not replay to a success", file=sys.stderr)
         return 1
-    out = write_episode(spec, args.output)
+    try:
+        out = write_episode(spec, args.output)
+    except OSError as exc:
+        print(f"drystone plan: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     print(
         f"gap {args.gap} ({args.setup}, {args.mode}): {found.n_blocks} blocks, {result.nodes} nodes, "
         f"{result.lp_solves} LP solves, {result.seconds:.2f} s -> {out}"
@@ -69,7 +77,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             from drystone.render import RenderOptions, save_animation
 
             opts = RenderOptions(size=(960, 540), forces=True, crop=True, colorbar=extra.suffix == ".html")
-            path = save_animation(rep, extra, opts)
+            try:
+                path = save_animation(rep, extra, opts)
+            except (OSError, ValueError) as exc:
+                print(f"drystone plan: cannot write {extra}: {exc}", file=sys.stderr)
+                return 2
             print(f"animation: {path}")
     return 0
 
