@@ -339,3 +339,39 @@ def test_render_mode_rgb_array():
     penv = de.parallel_env("quick", render_mode="rgb_array")
     penv.reset(seed=0)
     assert penv.render().shape == frame.shape
+
+
+def test_an_illegal_action_beside_a_legal_placement_does_not_raise():
+    env = de.parallel_env("exp5.2", aggregation="individual")
+    obs, _ = env.reset(seed=0, options={"gap": 3})
+    stay = env.action_set.stay_index
+    legal = next(int(a) for a in np.flatnonzero(obs["robot_1"]["action_mask"]) if a != stay)
+    bad = int(np.flatnonzero(obs["robot_0"]["action_mask"] == 0)[0])
+    _, rewards, terms, _, infos = env.step({"robot_0": bad, "robot_1": legal})
+    assert infos["robot_0"]["event"] == "illegal" and infos["robot_1"]["event"] == "not_placed"
+    assert rewards["robot_0"] == -2.0 and rewards["robot_1"] == pytest.approx(-0.2)
+    assert all(terms.values()) and env.state.structure.n_blocks == 0
+
+
+def test_od_observations_stay_in_their_space_in_the_parallel_game():
+    env = de.parallel_env("exp5.2", encoder="od", max_blocks=3)
+    rng = np.random.default_rng(1)
+    for ep in range(5):
+        obs, _ = env.reset(seed=ep)
+        while env.agents:
+            for a in env.agents:
+                assert env.observation_space(a).contains(obs[a])
+            stay = env.action_set.stay_index
+            acts = {a: int(rng.choice([x for x in np.flatnonzero(obs[a]["action_mask"]) if x != stay] or [stay]))
+                    for a in env.agents}
+            obs, *_ = env.step(acts)
+        for a in env.possible_agents:
+            assert env.observation_space(a).contains(obs[a])
+
+
+def test_gap_outside_the_layout_is_a_clear_error():
+    env = make("drystone/Exp52-v0")
+    with pytest.raises(ValueError, match="outside this layout's range 1..7"):
+        env.reset(options={"gap": 9})
+    with pytest.raises(ValueError, match="no gaps"):
+        de.parallel_env("exp5.2", layout=RandomTargets(15, 15)).reset(options={"gap": 2})

@@ -341,3 +341,14 @@ def test_precomputed_columns_equal_the_direct_assembly(seed):
     assert (model.row_index.array == s.model.row_index.array).all()
     np.testing.assert_allclose(model.row_lower, s.model.row_lower)
     np.testing.assert_allclose(model.iface_points, s.model.iface_points, atol=1e-12)
+
+
+def test_physics_validation():
+    assert Physics(robot_max_force=500).robot_max_force == (500.0, 500.0)
+    with pytest.raises(ValueError, match="robots"):
+        Physics(robots=10**8)
+    with pytest.raises(ValueError, match="robot_max_force"):
+        Physics(robot_max_force=(1.0, 2.0, 3.0))
+    s = on_triangle()
+    with pytest.raises(ValueError):
+        s.dstar[0, 0] = 5.0  # read-only: shared with every branch

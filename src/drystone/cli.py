@@ -167,6 +167,8 @@ def _cmd_render(args: argparse.Namespace) -> int:
         return fail(f"{name}: {msg}")
     except json.JSONDecodeError as exc:
         return fail(f"{name}: not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}")
+    except RecursionError:
+        return fail(f"{name}: not valid input: the JSON is nested too deeply")
     fmt = data.get("format") if isinstance(data, dict) else None
     try:
         if fmt == FORMAT:

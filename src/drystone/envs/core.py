@@ -32,7 +32,7 @@ from drystone.tasks.rewards import ModularReward, RewardFn, StepOutcome
 
 Event = Literal[
     "placed", "stayed", "success", "unstable_release", "collision", "out_of_bounds", "illegal", "timeout",
-    "no_legal_action",
+    "no_legal_action", "not_placed",
 ]
 
 

@@ -38,7 +38,10 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
     all releases; if it falls, every placing robot fails).  Then the robots place in index order — a block
     that overlaps one placed earlier in the same round is a *dynamic collision* and fails.  After a round
     without failure, if every ground is connected the robots let go; if the structure stands it is a
-    success for everyone.  Any failure ends the episode for every agent.  The step limit is
+    success for everyone.  Any failure ends the episode for every agent; a placing robot that did not
+    get to place because of another robot's failure earlier in the round gets event ``not_placed`` and
+    the plain place reward (it did nothing wrong; a shared aggregation passes the failure on).  The
+    step limit is
     ``config.max_blocks`` rounds (truncation, or failure with ``timeout_is_failure``).
 
     **Rewards**: each robot's modular reward (place −0.2 + closer + contact sides, stay −0.3, failure −2,
@@ -79,7 +82,8 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
         )
         obstacles = bool(getattr(cfg.layout, "count", 0) or getattr(cfg.layout, "cells", ()))
         self.encoder = (
-            grid_encoder(cfg.encoder, cfg.max_blocks, cfg.n_robots, n_regions, obstacles)
+            # up to n_robots blocks a round: scale the OD block ids by the most blocks an episode can hold
+            grid_encoder(cfg.encoder, cfg.max_blocks * cfg.n_robots, cfg.n_robots, n_regions, obstacles)
             if cfg.encoder != "none" else None
         )
         self.possible_agents = [f"robot_{i}" for i in range(cfg.n_robots)]
@@ -143,7 +147,10 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
         if "task" in options:
             task: Task = options["task"]
         elif "gap" in options:
-            task = self.config.layout.make(int(options["gap"]))  # type: ignore[attr-defined]
+            make = getattr(self.config.layout, "make", None)
+            if make is None:
+                raise ValueError(f"the layout {type(self.config.layout).__name__} has no gaps to choose from")
+            task = make(int(options["gap"]))
         else:
             task = self.config.layout.sample(self._rng)
         self.agents = list(self.possible_agents)
@@ -185,9 +192,9 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
                 if outcome.failure:
                     failed = True
                     break
-            for a in decoded:  # robots after a failed placement did not get to place
-                outcomes.setdefault(a, StepOutcome("place"))
-                events.setdefault(a, "placed")
+        for a in decoded:  # robots that did not get to place (an earlier failure this round)
+            outcomes.setdefault(a, StepOutcome("place"))
+            events.setdefault(a, "not_placed")
         success = False
         if not failed:
             finished = try_finish(s, self.solver)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -33,7 +34,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if make is None or lo is None or not lo <= args.gap <= hi:
         print(f"drystone plan: --gap must be in {lo}..{hi} for setup {args.setup}", file=sys.stderr)
         return 2
-    if args.budget <= 0:
+    if not math.isfinite(args.budget) or args.budget <= 0:
         print("drystone plan: --budget must be a positive number of seconds", file=sys.stderr)
         return 2
     for opt, path, suffix in (("--gif", args.gif, ".gif"), ("--html", args.html, ".html")):

@@ -358,6 +358,8 @@ def loads_episode(text: str) -> EpisodeSpec:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise EpisodeFileError(f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+    except RecursionError:
+        raise EpisodeFileError("not an episode file: the JSON is nested too deeply") from None
     return parse_episode(data)
 
 

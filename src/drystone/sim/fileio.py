@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from drystone.sim import lattice
-from drystone.sim.physics import Physics, StaticsSolver, Status
+from drystone.sim.physics import MAX_ROBOTS, Physics, StaticsSolver, Status
 from drystone.sim.shapes import BLOCK_NAMES, Shape, ShapeError, catalogue, make_shape, match_translation
 from drystone.sim.structure import Structure
 from drystone.sim.types import Cell
@@ -151,8 +151,10 @@ def _physics(d: object) -> Physics:
                 raise StructureFileError(f"physics.{key} must be a number, got {json.dumps(d[key])}")
             kw[key] = float(d[key])
     if "robots" in d:
-        if not _is_int(d["robots"]) or d["robots"] < 0:
-            raise StructureFileError(f"physics.robots must be an integer >= 0, got {json.dumps(d['robots'])}")
+        if not _is_int(d["robots"]) or not 0 <= d["robots"] <= MAX_ROBOTS:
+            raise StructureFileError(
+                f"physics.robots must be an integer in 0..{MAX_ROBOTS}, got {json.dumps(d['robots'])}"
+            )
         kw["robots"] = d["robots"]
     if "robot_max_force" in d:
         f = d["robot_max_force"]
@@ -251,6 +253,8 @@ def loads_structure(text: str) -> StructureSpec:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise StructureFileError(f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+    except RecursionError:
+        raise StructureFileError("not a structure file: the JSON is nested too deeply") from None
     return parse_structure(data)
 
 
@@ -336,7 +340,9 @@ def verdict(spec: StructureSpec, solver: StaticsSolver | None = None) -> dict[st
 
 
 def structure_to_dict(structure: Structure) -> dict[str, Any]:
-    """A ``drystone.structure/1`` object describing ``structure`` (round-trips through :func:`parse_structure`)."""
+    """A ``drystone.structure/1`` object describing ``structure``'s grid, physics, grounds, blocks and
+    holds (round-trips through :func:`parse_structure`; obstacles are not part of the format and are
+    left out)."""
     p = structure.physics
     fx, fy = p.robot_max_force
     physics: dict[str, Any] = {

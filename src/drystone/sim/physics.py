@@ -68,6 +68,9 @@ from drystone.sim import lattice
 from drystone.sim._buffers import Flat
 from drystone.sim.types import FloatArray, Int32Array, IntArray
 
+MAX_ROBOTS = 64
+"""Most robots a structure may have."""
+
 GLUE_COST = 1.0e6
 """Cost β of a glue variable in the soft LP (thesis §2.2.8)."""
 
@@ -115,14 +118,19 @@ class Physics:
     robot_max_torque: float = 0.0
 
     def __post_init__(self) -> None:
+        force = self.robot_max_force
+        if isinstance(force, (int, float)):  # one number bounds |Fx| and |Fy| (as in structure files)
+            object.__setattr__(self, "robot_max_force", (float(force), float(force)))
+        elif not (isinstance(force, tuple) and len(force) == 2):
+            raise ValueError(f"robot_max_force must be a number or a pair (Fx_max, Fy_max), got {force!r}")
+        if isinstance(self.robots, bool) or not isinstance(self.robots, int) or not 0 <= self.robots <= MAX_ROBOTS:
+            raise ValueError(f"robots must be an integer in 0..{MAX_ROBOTS}, got {self.robots!r}")
         if not (math.isfinite(self.friction) and self.friction >= 0):
             raise ValueError(f"friction must be a finite number >= 0, got {self.friction}")
         if not (0.0 <= self.kernel < 1.0):
             raise ValueError(f"kernel must be in [0, 1), got {self.kernel}")
         if not (math.isfinite(self.density) and self.density > 0):
             raise ValueError(f"density must be a finite number > 0, got {self.density}")
-        if isinstance(self.robots, bool) or not isinstance(self.robots, int) or self.robots < 0:
-            raise ValueError(f"robots must be an integer >= 0, got {self.robots!r}")
         fx, fy = self.robot_max_force
         for name, v in (("robot_max_force", fx), ("robot_max_force", fy), ("robot_max_torque", self.robot_max_torque)):
             if not (math.isfinite(v) and v >= 0):

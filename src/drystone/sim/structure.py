@@ -296,7 +296,7 @@ class Structure:
         return int(self._occ[x + _GUARD, y + _GUARD, r])
 
     def occupancy(self) -> IntArray:
-        """``[W, H, 2]`` element id of every cell (-1 empty), indexed ``[x, y, r]``."""
+        """``[W, H, 2]`` element id of every cell (-1 empty, -2 obstacle), indexed ``[x, y, r]``."""
         g = _GUARD
         return self._occ[g : g + self.width, g : g + self.height].astype(np.int64)
 
@@ -373,6 +373,7 @@ class Structure:
         for i, other in enumerate(self._region_points):
             dstar[i, r] = dstar[r, i] = _min_distance(pts, other)
         s.dstar = _relax(dstar)
+        s.dstar.setflags(write=False)
         s._region = np.append(self._region, r)
         s._region_points = (*self._region_points, pts)
         s._component = np.append(self._component, eid)
@@ -500,6 +501,7 @@ class Structure:
                     dstar[region, i] = dstar[i, region] = d
             if closer:
                 dstar = _relax(dstar)
+            dstar.setflags(write=False)
             s.dstar = dstar
             rp = list(self._region_points)
             rp[region] = np.concatenate([rp[region], pts])

@@ -73,6 +73,12 @@ class Layout(Protocol):
         ...
 
 
+def _check_gap(gap: int, gaps: tuple[int, int]) -> None:
+    lo, hi = gaps
+    if not lo <= gap <= hi:
+        raise ValueError(f"gap {gap} is outside this layout's range {lo}..{hi}")
+
+
 def _ground_shape(cells: Sequence[Cell]) -> Shape:
     return make_shape(list(cells), name="ground", require_connected=False)
 
@@ -122,7 +128,12 @@ class RandomGap:
 
     @functools.lru_cache(maxsize=64)  # noqa: B019 - tasks are immutable; the layout is frozen
     def make(self, gap: int) -> Task:
-        """The task with this gap."""
+        """The task with this gap.
+
+        Raises:
+            ValueError: the gap is outside the layout's range.
+        """
+        _check_gap(gap, self.gaps)
         s = Structure.empty(self.width, self.height, self.physics)
         s = s.add_ground(wide_cells(0, self.width - gap - 1)).add_ground([(self.width - 1, 0, 1)])
         return Task(s, start_ground=1, gap=gap, solution=KNOWN_RECIPES.get(gap))
@@ -156,7 +167,12 @@ class CenteredGap:
 
     @functools.lru_cache(maxsize=64)  # noqa: B019 - tasks are immutable; the layout is frozen
     def make(self, gap: int) -> Task:
-        """The task with this gap."""
+        """The task with this gap.
+
+        Raises:
+            ValueError: the gap is outside the layout's range.
+        """
+        _check_gap(gap, self.gaps)
         left = math.ceil((self.width - gap) / 2)
         right = (self.width - gap) // 2
         s = Structure.empty(self.width, self.height, self.physics)
@@ -240,7 +256,7 @@ class RandomTargets:
                 break
             x = int(rng.integers(2, self.width - 2))
             y = 0 if self.flat else int(rng.integers(0, max(1, self.height - 2)))
-            if all(abs(x - a) > 2 or abs(y - b) > 2 for a, b in chosen):
+            if all(abs(x - a) > 1 or abs(y - b) > 1 for a, b in chosen):
                 chosen.append((x, y))
         if len(chosen) < self.n_targets:
             raise ValueError(f"could not place {self.n_targets} targets on a {self.width}x{self.height} grid")
