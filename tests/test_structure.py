@@ -141,3 +141,20 @@ def test_contacts_record_side_and_vertex_touches():
     s = two_triangles(3).place_relative(1, 0, H, 0, 0).structure
     s = s.place_relative(2, 0, H, 0, 5).structure.place_relative(3, 0, H, 0, 1).structure
     assert set(s.contacts) == {(1, 2), (2, 3), (3, 4), (0, 4)}
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_preview_agrees_with_place(seed):
+    rng = np.random.default_rng(seed)
+    shapes = [catalogue(n) for n in BLOCKS]
+    s = random_structure(rng, int(rng.integers(0, 12)), gap_layout(int(rng.integers(1, 8))), hold_prob=0)
+    fp = feasible_placements(s, shapes)
+    for q in range(0, len(fp), 3):
+        shape, off = shapes[int(fp.shape[q])], (int(fp.offset[q, 0]), int(fp.offset[q, 1]))
+        pv = s.preview(shape, off)
+        placed = s.place(shape, off)
+        assert pv.connected == placed.structure.connected
+        assert pv.closer == placed.closer and pv.region == placed.region and pv.touching == placed.touching
+        assert (pv.n_sides == placed.n_sides).all()
+        np.testing.assert_allclose(pv.dstar, placed.structure.dstar)
+        np.testing.assert_allclose(pv.centroid, placed.structure.block(placed.block).centroid)

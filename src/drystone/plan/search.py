@@ -171,6 +171,16 @@ class Expander:
         last = blocks[-1] if (self.mode == "last" and blocks) else None
         return (frozenset(blocks), holds, robot, last)
 
+    def _child_key(self, released: Structure, robot: int, nxt: int, shape: int, offset: tuple[int, int]) -> tuple[object, ...]:
+        """:meth:`key` of ``released`` with block ``shape`` at ``offset`` added and held by ``robot``."""
+        blocks = [(b.shape.name, b.offset) for b in released.blocks]
+        new = (self.shapes[shape].name, offset)
+        holds = tuple(
+            new if n == robot else (blocks[h] if h >= 0 else None) for n, h in enumerate(released.holds)
+        )
+        last = new if self.mode == "last" else None
+        return (frozenset([*blocks, new]), holds, nxt, last)
+
     def supports(self, s: Structure) -> list[int]:
         """Elements the next block may be placed against."""
         if self.mode == "last":
@@ -192,29 +202,29 @@ class Expander:
         fp = feasible_placements(released, self.shapes, self.supports(released))
         if len(fp) == 0:
             return []
-        placed = [
-            released.place(self.shapes[int(fp.shape[q])], (int(fp.offset[q, 0]), int(fp.offset[q, 1])), held_by=robot)
-            for q in range(len(fp))
-        ]
-        dstars = np.array([float(p.structure.dstar.max()) if p.structure.n_grounds > 1 else 0.0 for p in placed])
+        # the cheap heuristic from previews (no structure is built, no LP)
+        offsets = [(int(fp.offset[q, 0]), int(fp.offset[q, 1])) for q in range(len(fp))]
+        previews = [released.preview(self.shapes[int(fp.shape[q])], offsets[q]) for q in range(len(fp))]
+        dstars = np.array([float(p.dstar.max()) if len(p.dstar) > 1 else 0.0 for p in previews])
         cheap = np.array(
-            [h.cheap(d, int(p.n_sides.sum()), float(p.structure.block(p.block).centroid[1])) for d, p in zip(dstars, placed)]
+            [h.cheap(d, int(p.n_sides.sum()), float(p.centroid[1])) for d, p in zip(dstars, previews)]
         )
         cheap += 1e-6 * self._rng.random(len(cheap))
         nxt = (robot + 1) % n_robots
         out: list[Child] = []
         for q in np.argsort(cheap, kind="stable").tolist():
-            child = placed[q].structure
-            move = Move(
-                robot, int(fp.shape[q]), (int(fp.offset[q, 0]), int(fp.offset[q, 1])),
-                int(fp.support[q]), int(fp.k[q]), int(fp.support_side[q]), int(fp.new_side[q]),
-            )
             if seen is not None:
-                key = self.key(child, nxt)
+                # the key needs only the blocks and holds: compute it before building the child
+                key = self._child_key(released, robot, nxt, int(fp.shape[q]), offsets[q])
                 if key in seen:
                     self.merged += 1
                     continue
                 seen.add(key)
+            child = released.place(self.shapes[int(fp.shape[q])], offsets[q], held_by=robot).structure
+            move = Move(
+                robot, int(fp.shape[q]), (int(fp.offset[q, 0]), int(fp.offset[q, 1])),
+                int(fp.support[q]), int(fp.k[q]), int(fp.support_side[q]), int(fp.new_side[q]),
+            )
             self.generated += 1
             self.best_dstar = min(self.best_dstar, float(dstars[q]))
             if child.connected:

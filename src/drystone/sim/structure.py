@@ -172,6 +172,40 @@ def _ground_shape(cells: tuple[tuple[int, int, int], ...]) -> Shape:
     return make_shape(list(cells), name="ground", require_connected=False)
 
 
+@dataclass(frozen=True)
+class Preview:
+    """What a placement would do (see :meth:`Structure.preview`).
+
+    Attributes:
+        n_sides: ``[6]`` contact sides of the new block per orientation of its own side.
+        closer: it would lower ``d*`` between two regions by more than 1e−5.
+        region: the region it would join (-1: none).
+        touching: element ids it would touch (side or vertex).
+        dstar: ``[G, G]`` the free-air distances after the placement.
+        connected: every ground would be connected after it.
+        centroid: ``[2]`` the new block's centroid.
+    """
+
+    n_sides: IntArray
+    closer: bool
+    region: int
+    touching: tuple[int, ...]
+    dstar: FloatArray
+    connected: bool
+    centroid: FloatArray
+
+
+@dataclass(frozen=True)
+class _Analysis:
+    element: Element
+    tables: _ShapeTables
+    contact: IntArray
+    supports: IntArray
+    shift_xy: FloatArray
+    points: FloatArray
+    preview: Preview
+
+
 _local = threading.local()
 
 
@@ -445,20 +479,11 @@ class Structure:
         """
         if held_by is not None and not 0 <= held_by < len(self.holds):
             raise ValueError(f"robot {held_by} does not exist (the structure has {len(self.holds)} robots)")
-        element = Element.at(shape, offset, friction)
-        status = self.check_cells(element.cells)
-        if status is not PlacementStatus.OK:
-            raise PlacementError(status, f"the block is {status.value.replace('_', ' ')}")
+        an = self._analyse(shape, offset, friction)
+        element, tab, contact, shift_xy = an.element, an.tables, an.contact, an.shift_xy
         eid = len(self.elements)
         b = eid - self.n_grounds
-        tab = _shape_tables(shape, self.physics.kernel)
-        dx, dy = element.offset
-        shift_xy = lattice.lattice_to_xy(np.array([[dx, dy]]))[0]
-        g = _GUARD
-        across = tab.across
-        touched = self._occ[across[:, 0] + (dx + g), across[:, 1] + (dy + g), across[:, 2]]
-        contact = np.flatnonzero(touched >= 0)
-        sup_elem = touched[contact].astype(np.int64)
+        sup_elem = an.supports
         sup_block = np.where(sup_elem >= self.n_grounds, sup_elem - self.n_grounds, -1)
         mu = self.physics.friction if friction is None else friction
         mass = self.physics.density * shape.n_cells
@@ -473,24 +498,67 @@ class Structure:
         )
         s.elements = (*self.elements, element)
         s._occ = self._write_occ(element.cells, eid)
-        n_sides = np.bincount(shape.side_orientation[contact], minlength=6).astype(np.int64)
-        vc = tab.vertex_cells
-        ids = self._occ[vc[:, 0] + (dx + g), vc[:, 1] + (dy + g), vc[:, 2]]
-        touching = tuple(int(e) for e in np.unique(ids[ids >= 0]))
-        # connection components
+        touching = an.preview.touching
         comp = np.append(self._component, eid)
         if touching:
             comp = self._merged_component(comp, eid, touching)
             s._contacts = (*self._contacts, *((e, eid) for e in touching))
         s._component = comp
+        region = an.preview.region
+        s._region = np.append(self._region, region)
+        if region >= 0:
+            s.dstar = an.preview.dstar
+            rp = list(self._region_points)
+            rp[region] = np.concatenate([rp[region], an.points])
+            s._region_points = tuple(rp)
+        if held_by is not None:
+            holds = list(self.holds)
+            holds[held_by] = b
+            s.holds = tuple(holds)
+        p = an.preview
+        return Placed(s, b, p.n_sides, p.closer, region, touching)
+
+    def preview(self, shape: Shape, offset: tuple[int, int]) -> Preview:
+        """What placing ``shape`` at ``offset`` would do, without building the new structure (no LP,
+        no copy): contact sides, closer, region, touched elements, the new ``d*``, connection, height.
+
+        Raises:
+            PlacementError: out of bounds or collision.
+        """
+        return self._analyse(shape, offset, None).preview
+
+    def _analyse(self, shape: Shape, offset: tuple[int, int], friction: float | None) -> _Analysis:
+        element = Element.at(shape, offset, friction)
+        status = self.check_cells(element.cells)
+        if status is not PlacementStatus.OK:
+            raise PlacementError(status, f"the block is {status.value.replace('_', ' ')}")
+        tab = _shape_tables(shape, self.physics.kernel)
+        dx, dy = element.offset
+        shift_xy = lattice.lattice_to_xy(np.array([[dx, dy]]))[0]
+        g = _GUARD
+        across = tab.across
+        touched = self._occ[across[:, 0] + (dx + g), across[:, 1] + (dy + g), across[:, 2]]
+        contact = np.flatnonzero(touched >= 0)
+        sup_elem = touched[contact].astype(np.int64)
+        n_sides = np.bincount(shape.side_orientation[contact], minlength=6).astype(np.int64)
+        vc = tab.vertex_cells
+        ids = self._occ[vc[:, 0] + (dx + g), vc[:, 1] + (dy + g), vc[:, 2]]
+        touching = tuple(int(e) for e in np.unique(ids[ids >= 0]))
+        # connection after the placement: the touched components merge with the new block
+        ground_comp = self._component[: self.n_grounds]
+        merged = {int(self._component[e]) for e in touching}
+        joined = np.array([c in merged for c in ground_comp.tolist()], dtype=bool)
+        connected = self.n_grounds > 0 and (
+            bool(joined.all()) or (not joined.any() and bool((ground_comp == ground_comp[0]).all()))
+        )
         # regions and d*
         side_regions = [int(self._region[e]) for e in sup_elem.tolist() if self._region[e] >= 0]
         vert_regions = [int(self._region[e]) for e in touching if self._region[e] >= 0]
         region = min(side_regions) if side_regions else (min(vert_regions) if vert_regions else -1)
-        s._region = np.append(self._region, region)
         closer = False
+        pts = tab.vertex_xy + shift_xy
+        dstar = self.dstar
         if region >= 0:
-            pts = tab.vertex_xy + shift_xy
             dstar = self.dstar.copy()
             for i, other in enumerate(self._region_points):
                 if i == region:
@@ -502,15 +570,9 @@ class Structure:
             if closer:
                 dstar = _relax(dstar)
             dstar.setflags(write=False)
-            s.dstar = dstar
-            rp = list(self._region_points)
-            rp[region] = np.concatenate([rp[region], pts])
-            s._region_points = tuple(rp)
-        if held_by is not None:
-            holds = list(self.holds)
-            holds[held_by] = b
-            s.holds = tuple(holds)
-        return Placed(s, b, n_sides, closer, region, touching)
+        centroid = tab.centroid + shift_xy
+        pv = Preview(n_sides, closer, region, touching, dstar, connected, centroid)
+        return _Analysis(element, tab, contact, sup_elem, shift_xy, pts, pv)
 
     def relative_offset(self, support: int, support_side: int, shape: Shape, new_side: int, k: int) -> tuple[int, int]:
         """Offset placing ``shape``'s side ``new_side`` (orientation ``k``) against side
