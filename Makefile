@@ -9,7 +9,7 @@ STAMP := $(VENV)/.drystone-installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,graph]'
+	$(PY) -m pip install --quiet -e '.[test,graph,learn]'
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -20,3 +20,13 @@ def test_importing_prints_nothing():
     code = "import drystone.sim as s; st = s.Structure.empty(5, 5).add_ground([(1, 0, 1)]); st.is_stable()"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout == "" and out.stderr == ""
+
+
+def test_the_command_line_starts_without_torch():
+    code = (
+        "import sys, drystone.cli\n"
+        "drystone.cli.build_parser()\n"
+        "print(','.join(m for m in ('torch', 'torch_geometric') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"building the parser imported {out.stdout.strip()}"

@@ -314,6 +314,12 @@ def build_parser() -> argparse.ArgumentParser:
     from drystone.plan.cli import add_commands as add_plan_commands
 
     add_plan_commands(sub)
+    try:  # the learners need torch (extra "graph"/"learn"); without it the other commands still work
+        from drystone.train.cli import add_commands as add_train_commands
+    except ImportError:  # pragma: no cover - torch missing
+        pass
+    else:
+        add_train_commands(sub)
     return parser
 
 

@@ -1,0 +1,247 @@
+"""The ``train`` and ``eval`` commands, for the ``drystone`` command line (and ``python -m drystone.train``).
+
+``drystone.cli`` calls :func:`add_commands` with its subparsers; every command returns an exit status:
+0 success, 2 a usage or configuration error (one line on stderr), 130 a run stopped by Ctrl-C (after
+writing its checkpoint).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+from pathlib import Path
+from typing import Any
+
+TRAIN_HELP = """\
+Train a learner on an assembly task (thesis §4–5).
+
+  drystone train --preset exp5.1-oi-cpu
+  drystone train --preset exp5.3-sac --set seed=1 --set batch_size=128 --out runs/sac-1
+  drystone train --out runs/sac-1 --resume                 (continue after Ctrl-C or a crash)
+  drystone train --list-presets | --list-keys
+
+--set KEY=VALUE overrides a field of the configuration (bare or dotted: lr=3e-4, net.channels=16,
+episodes=200, gaps=1,4); unknown keys are an error.  The run directory (default runs/PRESET-seedN)
+receives config.json, train.csv, episodes.csv, eval.csv, tb/ (TensorBoard, when installed) and
+checkpoint.pt (model, optimisers, replay buffers, generator states; written atomically every
+checkpoint_every episodes and at the end).  Ctrl-C stops after the current episode and writes a
+checkpoint (a second Ctrl-C aborts at once, without one).
+"""
+
+EVAL_HELP = """\
+Evaluate a checkpoint on every gap of its task: the greedy policy (deterministic: one episode per gap)
+and the stochastic behaviour policy (--episodes per gap), success rate and mean return, with the gap
+buckets of the thesis (1-4, 5-7, 8-10, 11-19).
+"""
+
+
+def _error(cmd: str, msg: str) -> int:
+    sys.stderr.write(f"drystone {cmd}: error: {msg}\n")
+    return 2
+
+
+def _needs_torch(cmd: str) -> int | None:
+    try:
+        import torch  # noqa: F401
+        import torch_geometric  # noqa: F401
+    except ImportError as exc:
+        return _error(cmd, f"{exc.name} is not installed; install the learners with pip install 'drystone[graph,learn]'")
+    return None
+
+
+def add_commands(subparsers: Any) -> None:
+    """Register ``train`` and ``eval`` on an ``argparse`` subparsers object (``set_defaults(func=...)``)."""
+    train = subparsers.add_parser("train", help="train a learner (SAC or A2C) from a preset",
+                                  description=TRAIN_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    train.add_argument("--preset", metavar="NAME", help="a preset (see --list-presets)")
+    train.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                       help="override a configuration field (repeatable)")
+    train.add_argument("--out", metavar="DIR", help="run directory (default runs/PRESET-seedN)")
+    train.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
+    train.add_argument("--no-progress", action="store_true", help="no progress bar")
+    train.add_argument("--no-tensorboard", action="store_true", help="CSV logs only")
+    train.add_argument("--list-presets", action="store_true", help="list the presets and exit")
+    train.add_argument("--list-keys", action="store_true", help="list the configuration keys and exit")
+    train.set_defaults(func=cmd_train)
+
+    ev = subparsers.add_parser("eval", help="evaluate a training checkpoint per gap",
+                               description=EVAL_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ev.add_argument("checkpoint", metavar="CHECKPOINT", help="a checkpoint.pt (or the run directory holding it)")
+    ev.add_argument("--episodes", type=int, default=10, metavar="N",
+                    help="stochastic-policy episodes per gap (default 10)")
+    ev.add_argument("--seed", type=int, default=0, help="seed of the stochastic policy (default 0)")
+    ev.add_argument("--json", action="store_true", help="print one JSON object")
+    ev.set_defaults(func=cmd_eval)
+
+
+# ---------------------------------------------------------------------------------------------- train
+def _list_presets() -> int:
+    from drystone.train.presets import PRESETS, describe
+
+    width = max(len(n) for n in PRESETS)
+    for name in PRESETS:
+        sys.stdout.write(f"{name:<{width}}  {describe(name)}\n")
+    return 0
+
+
+def _list_keys() -> int:
+    from drystone.train.config import TrainConfig, known_keys
+
+    default = TrainConfig()
+    for key, section in known_keys().items():
+        obj = getattr(default, section) if section else default
+        full = f"{section}.{key}" if section else key
+        sys.stdout.write(f"{full} = {getattr(obj, key)!r}\n")
+    return 0
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    """``drystone train``."""
+    if (status := _needs_torch("train")) is not None:
+        return status
+    from drystone.train.config import ConfigError
+    from drystone.train.loop import CHECKPOINT_NAME, Trainer
+    from drystone.train.presets import get_preset
+
+    if args.list_presets:
+        return _list_presets()
+    if args.list_keys:
+        return _list_keys()
+    try:
+        if args.resume:
+            if not args.out:
+                if not args.preset:
+                    return _error("train", "--resume needs --out DIR (or --preset NAME for runs/NAME-seed0)")
+                args.out = f"runs/{args.preset}-seed0"
+            trainer = Trainer.resume(args.out, args.overrides, tensorboard=not args.no_tensorboard)
+            if args.preset and trainer.cfg.preset != args.preset:
+                trainer.close()
+                return _error("train", f"{args.out} holds a run of preset {trainer.cfg.preset!r}, not {args.preset!r}")
+        else:
+            if not args.preset:
+                return _error("train", "give --preset NAME (see --list-presets), or --out DIR --resume")
+            cfg = get_preset(args.preset).with_overrides(args.overrides)
+            out = Path(args.out or f"runs/{cfg.preset}-seed{cfg.seed}")
+            if (out / CHECKPOINT_NAME).exists():
+                return _error("train", f"{out} already holds a run; continue it with --resume or choose another --out")
+            trainer = Trainer(cfg, out, tensorboard=not args.no_tensorboard)
+    except (ConfigError, FileNotFoundError) as exc:
+        return _error("train", str(exc))
+
+    progress = None
+    if not args.no_progress:
+        from drystone.train.progress import Progress
+
+        steps = trainer.cfg.total_steps
+        progress = (Progress(steps, initial=trainer.env_steps, unit="step") if steps is not None
+                    else Progress(trainer.cfg.episodes, initial=trainer.episode, unit="ep"))
+
+    def on_episode(t: Trainer) -> None:
+        if progress is None:
+            return
+        ema = list(t.ema.values())
+        success = float(sum(ema) / len(ema)) if ema else 0.0  # mean per-gap training success (EMA)
+        if progress.unit == "step":
+            progress.update(t.env_steps, {"episodes": t.episode, "updates": t.updates, "success": success})
+        else:
+            progress.update(t.episode, {"steps": t.env_steps, "updates": t.updates, "success": success})
+
+    def on_sigint(signum: int, frame: Any) -> None:
+        sys.stderr.write("\ndrystone train: stopping after this episode and writing a checkpoint "
+                         "(Ctrl-C again to abort without one)\n")
+        trainer.request_stop()
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    previous = signal.getsignal(signal.SIGINT)
+    try:
+        signal.signal(signal.SIGINT, on_sigint)
+    except ValueError:  # not the main thread
+        previous = None
+    try:
+        result = trainer.run(on_episode)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+        if progress is not None:
+            progress.close()
+        trainer.close()
+    summary = {"status": result.status, "episodes": result.episodes, "env_steps": result.env_steps,
+               "updates": result.updates, "wall_s": round(result.wall_s, 1), "checkpoint": str(result.checkpoint)}
+    sys.stdout.write(" ".join(f"{k}={v}" for k, v in summary.items()) + "\n")
+    for policy, rates in result.last_eval.items():
+        sys.stdout.write(f"{policy}: " + " ".join(f"gap{g}={r:.2f}" for g, r in rates.items()) + "\n")
+    return 0 if result.status == "finished" else 130
+
+
+# ---------------------------------------------------------------------------------------------- eval
+def cmd_eval(args: argparse.Namespace) -> int:
+    """``drystone eval``."""
+    if (status := _needs_torch("eval")) is not None:
+        return status
+    import torch
+
+    from drystone.train.config import ConfigError
+    from drystone.train.loop import CHECKPOINT_NAME, bucket_rates, evaluate, load_policy
+
+    path = Path(args.checkpoint)
+    if path.is_dir():
+        path = path / CHECKPOINT_NAME
+    if args.episodes < 0:
+        return _error("eval", f"--episodes must be >= 0, got {args.episodes}")
+    try:
+        policy = load_policy(path)
+    except (ConfigError, FileNotFoundError) as exc:
+        return _error("eval", str(exc))
+    if not policy.gaps:
+        return _error("eval", "the checkpoint's layout has no gaps to evaluate")
+    report: dict[str, Any] = {"checkpoint": str(path), "preset": policy.cfg.preset, "episode": policy.episode}
+    for name, mode, n in (("greedy", "greedy", 1), ("stochastic", "explore", args.episodes)):
+        if n == 0:
+            continue
+        gen = torch.Generator().manual_seed(args.seed)
+        stats = evaluate(policy.env, policy.observer, policy.learners, policy.gaps, mode, n, gen)  # type: ignore[arg-type]
+        assert stats is not None
+        report[name] = {
+            "episodes_per_gap": n,
+            "success_rate": {str(g): s.success_rate for g, s in stats.items()},
+            "mean_return": {str(g): s.mean_return for g, s in stats.items()},
+            "buckets": bucket_rates(stats),
+        }
+    if args.json:
+        sys.stdout.write(json.dumps(report) + "\n")
+        return 0
+    out = sys.stdout
+    out.write(f"{path}: preset {policy.cfg.preset}, after {policy.episode} episodes\n")
+    policies = [p for p in ("greedy", "stochastic") if p in report]
+    out.write("gap   " + "  ".join(f"{p:>10} {'return':>7}" for p in policies) + "\n")
+    for g in policy.gaps:
+        cells = [f"{report[p]['success_rate'][str(g)]:>10.2f} {report[p]['mean_return'][str(g)]:>7.2f}"
+                 for p in policies]
+        out.write(f"{g:<5} " + "  ".join(cells) + "\n")
+    for bucket in report[policies[0]]["buckets"] if policies else []:
+        cells = [f"{report[p]['buckets'][bucket]:>10.2f} {'':>7}" for p in policies]
+        out.write(f"{bucket:<5} " + "  ".join(cells) + "\n")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """A parser with just these commands (``python -m drystone.train``)."""
+    parser = argparse.ArgumentParser(prog="python -m drystone.train", description="drystone learners: train and eval")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_commands(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``python -m drystone.train``; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except KeyboardInterrupt:
+        sys.stderr.write("drystone: interrupted\n")
+        return 130
+
+
+__all__ = ["add_commands", "build_parser", "cmd_eval", "cmd_train", "main"]

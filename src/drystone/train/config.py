@@ -1,0 +1,270 @@
+"""The frozen training configuration and ``key=value`` overrides.
+
+A :class:`TrainConfig` holds the environment choice, the training loop's budget and schedule, a
+:class:`~drystone.agents.config.NetworkConfig` (``net``) and a
+:class:`~drystone.agents.config.LearnerConfig` (``learner``).  Overrides name a field of any of the
+three, bare (``lr=3e-4``, ``channels=16``, ``episodes=200``: names are unique across them) or dotted
+(``learner.lr=3e-4``).  Values are parsed by the field's type: numbers, ``true``/``false``, ``none`` for
+optional fields, one of the allowed words for choices, ``lo,hi`` for ranges.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import types
+import typing
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, Literal
+
+from drystone.agents.config import LearnerConfig, NetworkConfig
+
+
+class ConfigError(ValueError):
+    """A bad override or configuration; the message is one line that names the fix."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything a training run needs (see :mod:`drystone.train.presets` for the thesis's values).
+
+    Attributes:
+        preset: name of the preset this configuration came from (informational).
+        setup: environment setup, a key of :data:`drystone.envs.SETUPS` (``quick``, ``exp5.1``, …).
+        encoder: observation: ``"od"``/``"oi"`` grids (CNN agents) or ``"graph"`` (GNN agent).
+        algo: ``"sac"`` (thesis Alg. 8) or ``"a2c"`` (Alg. 6).
+        training: ``"central"`` (one supervisor, the Gymnasium env) or ``"decentral"`` (independent
+            agents with their own networks and buffers, the PettingZoo env; thesis Fig. 18b).
+        reward_sharing: decentralized reward: ``"shared"`` (every agent gets the aggregate) or
+            ``"individual"`` (its own).
+        shared_aggregation: how a shared reward aggregates the robots' rewards: ``"mean"`` (keeps the
+            failure reward −2 the lower bound on V) or ``"sum"`` (thesis §3.2.3 wording).
+        gaps: override of the layout's gap range ``(lo, hi)``, inclusive.
+        max_blocks: override of the step limit.
+        timeout_is_failure: the step limit is a failure (thesis code) instead of a truncation.
+        episodes: training episodes (thesis "train episodes").
+        total_steps: stop also after this many environment steps (actions; rounds when
+            decentralized); ``None``: no step budget.
+        buffer_size: replay buffer capacity in transitions (per agent).
+        buffer_mib: memory bound of one replay buffer (MiB); the graph buffer's arena.
+        learning_starts: transitions before the first update (default: the batch size).
+        updates_per_step: gradient updates per environment step and agent (1 in the thesis; may be
+            fractional).
+        eval_every: evaluate every this many episodes (0: only at the end).
+        eval_episodes: stochastic-policy episodes per gap in an evaluation.
+        eval_greedy_episodes: greedy-policy episodes per gap (the greedy policy on a fixed gap is
+            deterministic, so 1 is enough).
+        log_every: write the mean update metrics every this many updates.
+        checkpoint_every: write a checkpoint every this many episodes (and at the end).
+        seed: seed of everything (network initialisation, episodes, actions, sampling).
+        threads: torch intra-op threads.
+        device: ``"auto"`` (CUDA when available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``
+            (replay buffers, acting's sampling and the environments stay on the CPU).
+        net: network sizes.
+        learner: algorithm hyper-parameters.
+    """
+
+    preset: str = "custom"
+    setup: str = "quick"
+    encoder: Literal["od", "oi", "graph"] = "oi"
+    algo: Literal["sac", "a2c"] = "sac"
+    training: Literal["central", "decentral"] = "central"
+    reward_sharing: Literal["shared", "individual"] = "shared"
+    shared_aggregation: Literal["mean", "sum"] = "mean"
+    gaps: tuple[int, int] | None = None
+    max_blocks: int | None = None
+    timeout_is_failure: bool = False
+    episodes: int = 1000
+    total_steps: int | None = None
+    buffer_size: int = 5000
+    buffer_mib: float = 1024.0
+    learning_starts: int | None = None
+    updates_per_step: float = 1.0
+    eval_every: int = 500
+    eval_episodes: int = 10
+    eval_greedy_episodes: int = 1
+    log_every: int = 100
+    checkpoint_every: int = 500
+    seed: int = 0
+    threads: int = 2
+    device: str = "auto"
+    net: NetworkConfig = field(default_factory=NetworkConfig)
+    learner: LearnerConfig = field(default_factory=LearnerConfig)
+
+    def __post_init__(self) -> None:
+        from drystone.envs.registration import SETUPS
+
+        if self.setup not in SETUPS:
+            raise ConfigError(f"unknown setup {self.setup!r}; known: {', '.join(SETUPS)}")
+        for name, options in (("encoder", ("od", "oi", "graph")), ("algo", ("sac", "a2c")),
+                              ("training", ("central", "decentral")), ("reward_sharing", ("shared", "individual")),
+                              ("shared_aggregation", ("mean", "sum"))):
+            if getattr(self, name) not in options:
+                raise ConfigError(f"{name} must be one of {', '.join(options)}; got {getattr(self, name)!r}")
+        if self.encoder == "graph" and self.algo != "sac":
+            raise ConfigError("the graph encoder works with algo=sac only")
+        for name in ("episodes", "buffer_size", "eval_greedy_episodes", "log_every", "checkpoint_every", "threads"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        for name in ("eval_every", "eval_episodes"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not (self.device in ("auto", "cpu", "cuda") or (self.device.startswith("cuda:")
+                                                             and self.device[5:].isdigit())):
+            raise ConfigError(f"device must be auto, cpu, cuda or cuda:N, got {self.device!r}")
+        if self.updates_per_step < 0:
+            raise ConfigError(f"updates_per_step must be >= 0, got {self.updates_per_step}")
+        if self.gaps is not None and (len(self.gaps) != 2 or not 1 <= self.gaps[0] <= self.gaps[1]):
+            raise ConfigError(f"gaps must be lo,hi with 1 <= lo <= hi, got {self.gaps}")
+
+    def torch_device(self) -> str:
+        """The device to train on (``"auto"`` resolved)."""
+        if self.device == "auto":
+            import torch
+
+            return "cuda" if torch.cuda.is_available() else "cpu"
+        return self.device
+
+    @property
+    def warmup(self) -> int:
+        """Transitions an agent's buffer must hold before its first update."""
+        return max(self.learner.batch_size, self.learning_starts or 0)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-able dict (nested for ``net`` and ``learner``)."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
+        """Inverse of :meth:`to_dict` (unknown keys are an error)."""
+        d = dict(d)
+        net = _build(NetworkConfig, d.pop("net", {}), "net.")
+        learner = _build(LearnerConfig, d.pop("learner", {}), "learner.")
+        if d.get("gaps") is not None:
+            d["gaps"] = tuple(d["gaps"])
+        cfg: TrainConfig = _build(cls, d, "")
+        return replace(cfg, net=net, learner=learner)
+
+    def with_overrides(self, overrides: typing.Iterable[str]) -> TrainConfig:
+        """A copy with ``key=value`` overrides applied (module docstring).
+
+        Raises:
+            ConfigError: malformed item, unknown key or a value that does not parse.
+        """
+        cfg = self
+        for item in overrides:
+            key, sep, value = item.partition("=")
+            key = key.strip()
+            if not sep or not key:
+                raise ConfigError(f"override {item!r} is not key=value")
+            cfg = _set(cfg, key, value.strip())
+        return cfg
+
+
+def _build(cls: type[Any], d: dict[str, Any], prefix: str) -> Any:
+    names = {f.name for f in fields(cls)}
+    unknown = sorted(set(d) - names)
+    if unknown:
+        raise ConfigError(f"unknown key {prefix}{unknown[0]!r} in the saved configuration")
+    try:
+        return cls(**d)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(str(exc)) from exc
+
+
+_SECTIONS = {"net": NetworkConfig, "learner": LearnerConfig}
+
+
+def known_keys() -> dict[str, str]:
+    """Every override key and its section (``""``, ``"net"`` or ``"learner"``)."""
+    out = {f.name: "" for f in fields(TrainConfig) if f.name not in _SECTIONS}
+    for section, cls in _SECTIONS.items():
+        for f in fields(cls):
+            if f.name in out:  # pragma: no cover - guarded by a test
+                raise RuntimeError(f"override key {f.name!r} is ambiguous")
+            out[f.name] = section
+    return out
+
+
+def _set(cfg: TrainConfig, key: str, value: str) -> TrainConfig:
+    keys = known_keys()
+    section, _, name = key.rpartition(".")
+    if section and section not in _SECTIONS:
+        raise ConfigError(f"unknown section {section!r} in {key!r}; use net.KEY, learner.KEY or a bare KEY")
+    if name not in keys or (section and keys[name] != section):
+        candidates = list(keys) + [f"{s}.{k}" for k, s in keys.items() if s]
+        close = difflib.get_close_matches(key, candidates, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else "; see `drystone train --list-keys`"
+        raise ConfigError(f"unknown key {key!r}{hint}")
+    section = keys[name]
+    target = getattr(cfg, section) if section else cfg
+    hints = typing.get_type_hints(type(target))
+    parsed = parse_value(value, hints[name], key)
+    try:
+        if section:
+            inner: dict[str, Any] = {name: parsed}
+            outer: dict[str, Any] = {section: replace(target, **inner)}
+            return replace(cfg, **outer)
+        changes: dict[str, Any] = {name: parsed}
+        return replace(cfg, **changes)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{key}={value}: {exc}") from exc
+
+
+def parse_value(text: str, tp: Any, key: str = "value") -> Any:
+    """``text`` parsed as type ``tp`` (int, float, bool, str, ``Literal``, ``X | None``, tuples).
+
+    Raises:
+        ConfigError: ``text`` is not a ``tp``.
+    """
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        inner = [a for a in args if a is not type(None)]
+        if text.lower() in ("none", "null", "") and type(None) in args:
+            return None
+        if len(inner) == 1:
+            return parse_value(text, inner[0], key)
+        raise ConfigError(f"{key}: cannot parse {text!r}")  # pragma: no cover
+    if origin is Literal:
+        if text not in args:
+            raise ConfigError(f"{key} must be one of {', '.join(map(str, args))}; got {text!r}")
+        return text
+    if origin is tuple:
+        parts = [p for p in text.replace(" ", "").split(",") if p]
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(parse_value(p, args[0], key) for p in parts)
+        if len(parts) != len(args):
+            raise ConfigError(f"{key} needs {len(args)} comma-separated values, got {text!r}")
+        return tuple(parse_value(p, a, key) for p, a in zip(parts, args))
+    if tp is bool:
+        low = text.lower()
+        if low in ("1", "true", "yes", "on"):
+            return True
+        if low in ("0", "false", "no", "off"):
+            return False
+        raise ConfigError(f"{key} must be true or false, got {text!r}")
+    if tp is int:
+        try:
+            return int(text)
+        except ValueError:
+            try:
+                f = float(text)
+            except ValueError:
+                raise ConfigError(f"{key} must be an integer, got {text!r}") from None
+            if not f.is_integer():
+                raise ConfigError(f"{key} must be an integer, got {text!r}") from None
+            return int(f)
+    if tp is float:
+        try:
+            return float(text)
+        except ValueError:
+            raise ConfigError(f"{key} must be a number, got {text!r}") from None
+    if tp is str:
+        return text
+    raise ConfigError(f"{key}: unsupported type {tp!r}")  # pragma: no cover
+
+
+__all__ = ["ConfigError", "TrainConfig", "known_keys", "parse_value"]

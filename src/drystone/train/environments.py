@@ -1,0 +1,111 @@
+"""Environments of a training run and the observers that turn their output into learner observations."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from drystone.agents.codecs import GraphArrays, GraphCodec, GridCodec, GridObservation, grid_channel_scale
+from drystone.envs.actions import ActionSet
+from drystone.envs.central import AssemblyEnv
+from drystone.envs.core import BuildState, EnvConfig
+from drystone.envs.parallel import AssemblyParallelEnv
+from drystone.envs.registration import make_config
+from drystone.train.config import ConfigError, TrainConfig
+
+Observation = GridObservation | GraphArrays
+
+
+def env_config(cfg: TrainConfig) -> EnvConfig:
+    """The environment configuration of a run: the setup with the run's overrides."""
+    changes: dict[str, Any] = {
+        "encoder": "none" if cfg.encoder == "graph" else cfg.encoder,
+        "timeout_is_failure": cfg.timeout_is_failure,
+    }
+    if cfg.max_blocks is not None:
+        changes["max_blocks"] = cfg.max_blocks
+    base = make_config(cfg.setup)
+    if cfg.gaps is not None:
+        if not hasattr(base.layout, "gaps"):
+            raise ConfigError(f"the layout of setup {cfg.setup!r} has no gap range to override")
+        try:
+            changes["layout"] = dataclasses.replace(base.layout, gaps=tuple(cfg.gaps))  # type: ignore[type-var]
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from exc
+    return base.with_(**changes)
+
+
+def make_env(cfg: TrainConfig) -> AssemblyEnv | AssemblyParallelEnv:
+    """The run's environment: :class:`AssemblyEnv` (central) or :class:`AssemblyParallelEnv`."""
+    ec = env_config(cfg)
+    if cfg.training == "central":
+        return AssemblyEnv(ec)
+    aggregation = cfg.shared_aggregation if cfg.reward_sharing == "shared" else "individual"
+    return AssemblyParallelEnv(ec, aggregation=aggregation)
+
+
+def eval_gaps(env: AssemblyEnv | AssemblyParallelEnv) -> list[int]:
+    """The gaps an evaluation runs over (the layout's range), or ``[]`` for layouts without gaps."""
+    gaps = getattr(env.config.layout, "gaps", None)
+    if gaps is None or not hasattr(env.config.layout, "make"):
+        return []
+    lo, hi = gaps
+    return list(range(int(lo), int(hi) + 1))
+
+
+@dataclass
+class Observer:
+    """Turns environment output into learner observations and learner actions into env actions.
+
+    Args:
+        action_set: the environment's action set.
+        codec: :class:`GridCodec` or :class:`GraphCodec`.
+    """
+
+    action_set: ActionSet
+    codec: GridCodec | GraphCodec
+
+    @classmethod
+    def for_env(cls, env: AssemblyEnv | AssemblyParallelEnv, encoder: str) -> Observer:
+        """The observer of ``env`` for ``encoder`` (``"od"``, ``"oi"`` or ``"graph"``)."""
+        aset = env.action_set
+        if encoder == "graph":
+            return cls(aset, GraphCodec(aset))
+        if isinstance(env, AssemblyEnv):
+            space: Any = env.observation_space
+        else:
+            space = env.observation_space(env.possible_agents[0])
+        c, w, h = (int(v) for v in space["observation"].shape)
+        return cls(aset, GridCodec((c, w, h), aset.n, grid_channel_scale(env.encoder)))
+
+    def __post_init__(self) -> None:
+        self._graph = None
+        if isinstance(self.codec, GraphCodec):
+            from drystone.encoders.graph import GraphEncoder
+
+            self._graph = GraphEncoder(self.action_set, undirected=False)
+
+    def observe(self, obs: dict[str, np.ndarray], state: BuildState, robot: int | None = None) -> Observation:
+        """The observation of an env observation dict (its grid and mask) in ``state``.
+
+        Args:
+            robot: the acting robot (decentralized game); default ``state.robot``.
+        """
+        if self._graph is None:
+            return GridObservation(obs["observation"], obs["action_mask"])
+        assert isinstance(self.codec, GraphCodec)
+        return self.codec.from_hetero(self._graph(state, obs["action_mask"], robot=robot))
+
+    @staticmethod
+    def env_action(obs: Observation, action: int) -> int:
+        """The environment action of learner action ``action`` (a position among the legal actions of
+        ``obs``, see :mod:`drystone.agents.codecs`)."""
+        if isinstance(obs, GraphArrays):
+            return int(obs.action_index[action])
+        return GridCodec.base_action(obs.mask, action)
+
+
+__all__ = ["Observation", "Observer", "env_config", "eval_gaps", "make_env"]

@@ -1,0 +1,560 @@
+"""Training loops (thesis Alg. 1–3): centralized and decentralized, evaluation per gap, checkpoints.
+
+* **Centralized** (Alg. 2): one learner acts for the robot whose turn it is in
+  :class:`~drystone.envs.AssemblyEnv`; every action stores ``(s, m, a, r, s′, m′)`` in its buffer and
+  is followed by ``updates_per_step`` gradient updates (one in the thesis).
+* **Decentralized** (Alg. 3, thesis Fig. 18b): one learner per robot, each with its own networks,
+  optimisers and replay buffer, in :class:`~drystone.envs.AssemblyParallelEnv`; all robots choose at the
+  same time from their own masks, each stores its own transition (its own action and reward; with a
+  shared reward every robot gets the aggregate) and updates.
+* **Evaluation**: for every gap of the layout, the greedy policy (argmax) and the stochastic one (the
+  learner's behaviour policy: SAC samples π, A2C is ε-greedy), with generators of their own, so an
+  evaluation never changes the course of training.
+* **Checkpoints** are written at episode boundaries, atomically, with everything needed to continue
+  exactly: networks, optimisers, α, replay buffers, counters, the generators (python, numpy, torch,
+  the run's own, the environment's) and the size of every log file.  A run resumed from a
+  checkpoint writes the same rows as one that was never interrupted.  :meth:`Trainer.request_stop`
+  (Ctrl-C in the CLI) ends the run after the current episode, with a checkpoint.
+
+Every episode starts with ``env.reset(seed=...)`` drawn from the run's generator, so the environment's
+own generator only matters within an episode.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, cast
+
+import numpy as np
+import torch
+
+from drystone.agents import build_learner
+from drystone.agents.codecs import GraphCodec
+from drystone.agents.common import ActMode, Learner
+from drystone.agents.replay import GraphReplayBuffer, GridReplayBuffer, ReplayBuffer
+from drystone.envs.central import AssemblyEnv
+from drystone.envs.parallel import AssemblyParallelEnv
+from drystone.train.config import ConfigError, TrainConfig
+from drystone.train.environments import Observation, Observer, eval_gaps, make_env
+from drystone.train.records import RunRecorder
+
+CHECKPOINT_FORMAT = "drystone.checkpoint/1"
+CHECKPOINT_NAME = "checkpoint.pt"
+LOG_FILES = ("train.csv", "episodes.csv", "eval.csv")
+GAP_BUCKETS: tuple[tuple[int, int], ...] = ((1, 4), (5, 7), (8, 10), (11, 19))
+"""Gap buckets of the thesis's figures: easy, hard, extreme, and the 11–19 of exp 5.3."""
+EMA_DECAY = 0.01
+"""Per-gap training success rate: exponential moving average, this weight per episode of that gap
+(facts §6.4)."""
+
+Env = AssemblyEnv | AssemblyParallelEnv
+
+
+@dataclass
+class EpisodeResult:
+    """One episode.
+
+    Attributes:
+        gap: the task's gap (``None`` for layouts without one).
+        returns: undiscounted return of each agent.
+        length: actions (centralized) or rounds (decentralized).
+        success: the structure was finished.
+        event: the last step's event (``+``-joined per robot when decentralized).
+    """
+
+    gap: int | None
+    returns: list[float]
+    length: int
+    success: bool
+    event: str
+
+
+Transition = Callable[[int, Observation, int, float, Observation, bool], None]
+
+
+def play_episode(env: Env, observer: Observer, learners: list[Learner], mode: ActMode,
+                 generator: torch.Generator | None, *, seed: int | None = None,
+                 options: dict[str, Any] | None = None, on_transition: Transition | None = None,
+                 on_step: Callable[[], None] | None = None) -> EpisodeResult:
+    """Play one episode; ``on_transition(agent, s, a, r, s′, terminal)`` sees every transition and
+    ``on_step()`` runs after every environment step."""
+    collate = observer.codec.collate
+    if isinstance(env, AssemblyEnv):
+        cenv = cast(AssemblyEnv, env)  # AssemblyParallelEnv derives from an untyped base
+        obs, info = cenv.reset(seed=seed, options=options)
+        assert cenv.state is not None
+        o = observer.observe(obs, cenv.state)
+        ret, length = 0.0, 0
+        while True:
+            q = int(learners[0].act(collate([o]), mode, generator)[0])  # type: ignore[list-item]
+            obs, r, term, trunc, info = cenv.step(observer.env_action(o, q))
+            o2 = observer.observe(obs, cenv.state)
+            if on_transition is not None:
+                on_transition(0, o, q, float(r), o2, bool(term))
+            ret += float(r)
+            length += 1
+            if on_step is not None:
+                on_step()
+            if term or trunc:
+                return EpisodeResult(info["gap"], [ret], length, bool(info["success"]), str(info["event"]))
+            o = o2
+    penv: AssemblyParallelEnv = env
+    agents = list(penv.possible_agents)
+    obs_d, infos = penv.reset(seed=seed, options=options)
+    assert penv.state is not None
+    os_ = [observer.observe(obs_d[a], penv.state, robot=i) for i, a in enumerate(agents)]
+    rets = [0.0] * len(agents)
+    length = 0
+    while True:
+        qs = [int(learners[i].act(collate([os_[i]]), mode, generator)[0])  # type: ignore[list-item]
+              for i in range(len(agents))]
+        actions = {a: observer.env_action(os_[i], qs[i]) for i, a in enumerate(agents)}
+        obs_d, rewards, terms, truncs, infos = penv.step(actions)
+        for i, a in enumerate(agents):
+            assert penv.state is not None
+            o2 = observer.observe(obs_d[a], penv.state, robot=i)
+            if on_transition is not None:
+                on_transition(i, os_[i], qs[i], float(rewards[a]), o2, bool(terms[a]))
+            os_[i] = o2
+            rets[i] += float(rewards[a])
+        length += 1
+        if on_step is not None:
+            on_step()
+        if any(terms.values()) or any(truncs.values()):
+            info = infos[agents[0]]
+            event = "+".join(str(infos[a]["event"]) for a in agents)
+            return EpisodeResult(info["gap"], rets, length, bool(info["success"]), event)
+
+
+@dataclass
+class GapStats:
+    """Evaluation of one policy on one gap."""
+
+    episodes: int
+    success_rate: float
+    mean_return: float
+    mean_length: float
+
+
+def evaluate(env: Env, observer: Observer, learners: list[Learner], gaps: list[int], mode: ActMode,
+             episodes: int, generator: torch.Generator | None,
+             should_stop: Callable[[], bool] = lambda: False) -> dict[int, GapStats] | None:
+    """Success rate, mean return and length of ``episodes`` episodes per gap; ``None`` if stopped."""
+    out: dict[int, GapStats] = {}
+    for g in gaps:
+        results = []
+        for _ in range(episodes):
+            if should_stop():
+                return None
+            results.append(play_episode(env, observer, learners, mode, generator, seed=0, options={"gap": g}))
+        out[g] = GapStats(episodes, float(np.mean([r.success for r in results])),
+                          float(np.mean([np.mean(r.returns) for r in results])),
+                          float(np.mean([r.length for r in results])))
+    return out
+
+
+def bucket_rates(stats: dict[int, GapStats]) -> dict[str, float]:
+    """Mean success rate per gap bucket (:data:`GAP_BUCKETS`) over the evaluated gaps in it."""
+    out = {}
+    for lo, hi in GAP_BUCKETS:
+        rates = [s.success_rate for g, s in stats.items() if lo <= g <= hi]
+        if rates:
+            out[f"{lo}-{hi}"] = float(np.mean(rates))
+    return out
+
+
+@dataclass
+class _Agent:
+    learner: Any
+    buffer: ReplayBuffer
+    updates: int = 0
+    credit: float = 0.0
+    sums: dict[str, float] = field(default_factory=dict)
+    count: int = 0
+
+
+@dataclass
+class RunResult:
+    """How a run ended.
+
+    Attributes:
+        status: ``"finished"`` (budget reached) or ``"interrupted"`` (stop requested).
+        episodes, env_steps, updates: counters at the end.
+        wall_s: training time in seconds (over all resumptions).
+        checkpoint: the checkpoint written last.
+        last_eval: success rates of the last evaluation, ``{"greedy": {gap: rate}, "stochastic": ...}``.
+    """
+
+    status: Literal["finished", "interrupted"]
+    episodes: int
+    env_steps: int
+    updates: int
+    wall_s: float
+    checkpoint: Path
+    last_eval: dict[str, dict[int, float]]
+
+
+def _seed_from(seq: np.random.SeedSequence) -> int:
+    return int(seq.generate_state(1, dtype=np.uint64)[0] % (2**63 - 1))
+
+
+class Trainer:
+    """A training run writing into ``out_dir`` (module docstring).
+
+    Args:
+        cfg: the configuration.
+        out_dir: run directory (CSV logs, TensorBoard, checkpoint).
+        tensorboard: also write TensorBoard events (when installed).
+        resume: a checkpoint payload to continue from (see :meth:`resume`).
+        overwrite: start afresh in a directory that holds a run (its logs are emptied).
+
+    Raises:
+        ConfigError: ``out_dir`` already holds a run (and neither ``resume`` nor ``overwrite``).
+    """
+
+    def __init__(self, cfg: TrainConfig, out_dir: Path | str, tensorboard: bool = True,
+                 resume: dict[str, Any] | None = None, overwrite: bool = False) -> None:
+        self.cfg = cfg
+        self.out_dir = Path(out_dir)
+        existing = [p.name for p in (self.out_dir / n for n in (CHECKPOINT_NAME, *LOG_FILES)) if p.exists()]
+        if existing and resume is None and not overwrite:
+            raise ConfigError(f"{self.out_dir} already holds a run ({existing[0]}); resume it, pass overwrite=True "
+                              "or choose another directory")
+        torch.set_num_threads(cfg.threads)
+        seeds = np.random.SeedSequence(cfg.seed).spawn(5)
+        init_seed, episode_seed, act_seed, buffer_seed, eval_seed = (_seed_from(s) for s in seeds)
+        torch.manual_seed(init_seed)
+        self.env = make_env(cfg)
+        self.eval_env = make_env(cfg)
+        self.observer = Observer.for_env(self.env, cfg.encoder)
+        self.gaps = eval_gaps(self.env)
+        n_agents = 1 if cfg.training == "central" else self.env.config.n_robots
+        buffer_seeds = np.random.SeedSequence(buffer_seed).spawn(n_agents)
+        self.agents = [_Agent(self._learner(), self._buffer(_seed_from(buffer_seeds[i]))) for i in range(n_agents)]
+        self.rng = np.random.default_rng(episode_seed)
+        self.act_gen = torch.Generator().manual_seed(act_seed)
+        self.eval_seed = eval_seed
+        self.episode = 0
+        self.env_steps = 0
+        self.last_eval_episode = -1
+        self.last_eval: dict[str, dict[int, float]] = {}
+        self.ema = {g: 0.0 for g in self.gaps}
+        self.wall_offset = 0.0
+        self._stop = False
+        self._t0 = time.perf_counter()
+        purge = int(resume["counters"]["env_steps"]) if resume else (0 if existing else None)
+        self.recorder = RunRecorder(self.out_dir, tensorboard=tensorboard, purge_step=purge)
+        if resume is not None:
+            self._load(resume)
+        elif existing:
+            self.recorder.truncate({})
+        (self.out_dir / "config.json").write_text(json.dumps(cfg.to_dict(), indent=2) + "\n")
+
+    # ------------------------------------------------------------------ construction
+    def _learner(self) -> Any:
+        learner = build_learner(self.cfg.algo, self.observer.codec, self.cfg.net, self.cfg.learner)
+        return learner.to(self.cfg.torch_device())
+
+    def _buffer(self, seed: int) -> ReplayBuffer:
+        cfg = self.cfg
+        limit = int(cfg.buffer_mib * 2**20)
+        codec = self.observer.codec
+        if isinstance(codec, GraphCodec):
+            return GraphReplayBuffer(codec, cfg.buffer_size, max_bytes=limit, seed=seed)
+        per = 2 * int(np.prod(codec.obs_shape)) * codec.store_dtype.itemsize + 2 * codec.mask_bytes + 9
+        need = per * cfg.buffer_size
+        if need > limit:
+            raise ConfigError(
+                f"a replay buffer of {cfg.buffer_size} transitions needs {need / 2**20:.1f} MiB, more than "
+                f"buffer_mib={cfg.buffer_mib:g}; lower buffer_size or raise buffer_mib"
+            )
+        return GridReplayBuffer(codec, cfg.buffer_size, seed=seed)
+
+    @classmethod
+    def resume(cls, out_dir: Path | str, overrides: tuple[str, ...] | list[str] = (),
+               tensorboard: bool = True) -> Trainer:
+        """Continue the run in ``out_dir`` from its checkpoint (``overrides`` may, e.g., raise the budget).
+
+        Raises:
+            FileNotFoundError: no checkpoint in ``out_dir``.
+            ConfigError: the checkpoint is not a drystone checkpoint or does not fit the overrides.
+        """
+        payload = load_checkpoint(Path(out_dir) / CHECKPOINT_NAME)
+        cfg = TrainConfig.from_dict(payload["config"]).with_overrides(overrides)
+        return cls(cfg, out_dir, tensorboard=tensorboard, resume=payload)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def updates(self) -> int:
+        """Gradient updates so far (all agents)."""
+        return sum(a.updates for a in self.agents)
+
+    @property
+    def learners(self) -> list[Learner]:
+        """The learners (one, or one per robot)."""
+        return [a.learner for a in self.agents]
+
+    @property
+    def wall_s(self) -> float:
+        """Training time so far, over all resumptions."""
+        return self.wall_offset + (time.perf_counter() - self._t0)
+
+    def finished(self) -> bool:
+        """The budget (episodes or environment steps) is spent."""
+        cfg = self.cfg
+        return self.episode >= cfg.episodes or (cfg.total_steps is not None and self.env_steps >= cfg.total_steps)
+
+    def request_stop(self) -> None:
+        """End the run after the current episode (or evaluation episode), writing a checkpoint."""
+        self._stop = True
+
+    # ------------------------------------------------------------------ the loop
+    def run(self, callback: Callable[[Trainer], None] | None = None) -> RunResult:
+        """Train until the budget is spent or a stop is requested; ``callback(self)`` after each episode."""
+        self.wall_offset, self._t0 = self.wall_s, time.perf_counter()
+        status: Literal["finished", "interrupted"] = "finished"
+        try:
+            while True:
+                if self._eval_due() and not self._evaluate():
+                    status = "interrupted"
+                    break
+                if self.finished():
+                    break
+                if self._stop:
+                    status = "interrupted"
+                    break
+                result = play_episode(
+                    self.env, self.observer, self.learners, "explore", self.act_gen,
+                    seed=int(self.rng.integers(2**31 - 1)), on_transition=self._store, on_step=self._train_step,
+                )
+                self.episode += 1
+                self._record_episode(result)
+                if callback is not None:
+                    callback(self)
+                if self.episode % self.cfg.checkpoint_every == 0 and not self.finished():
+                    self.save()
+            path = self.save()
+        finally:
+            self.recorder.flush()
+        return RunResult(status, self.episode, self.env_steps, self.updates, self.wall_s, path, self.last_eval)
+
+    def close(self) -> None:
+        """Close the log files."""
+        self.recorder.close()
+
+    def _store(self, agent: int, o: Observation, a: int, r: float, o2: Observation, terminal: bool) -> None:
+        self.agents[agent].buffer.add(o, a, r, o2, terminal)  # type: ignore[arg-type]
+
+    def _train_step(self) -> None:
+        self.env_steps += 1
+        cfg = self.cfg
+        for i, ag in enumerate(self.agents):
+            if len(ag.buffer) < cfg.warmup:
+                continue
+            ag.credit += cfg.updates_per_step
+            while ag.credit >= 1.0:
+                ag.credit -= 1.0
+                metrics = ag.learner.update(ag.buffer.sample(cfg.learner.batch_size))
+                ag.updates += 1
+                for k, v in metrics.items():
+                    ag.sums[k] = ag.sums.get(k, 0.0) + v
+                ag.count += 1
+                if ag.count >= cfg.log_every:
+                    self._record_updates(i, ag)
+
+    def _record_updates(self, i: int, ag: _Agent) -> None:
+        means = {k: v / ag.count for k, v in ag.sums.items()}
+        row = {"updates": ag.updates, "env_steps": self.env_steps, "episode": self.episode, "agent": i, **means}
+        self.recorder.row("train.csv", row)
+        self.recorder.scalars("train" if len(self.agents) == 1 else f"train/robot_{i}", means, self.env_steps)
+        ag.sums, ag.count = {}, 0
+
+    def _record_episode(self, r: EpisodeResult) -> None:
+        if r.gap is not None and r.gap in self.ema:
+            self.ema[r.gap] = (1.0 - EMA_DECAY) * self.ema[r.gap] + EMA_DECAY * float(r.success)
+        row: dict[str, Any] = {
+            "episode": self.episode, "env_steps": self.env_steps, "updates": self.updates,
+            "gap": "" if r.gap is None else r.gap, "return": float(np.mean(r.returns)), "length": r.length,
+            "success": int(r.success), "event": r.event,
+        }
+        if len(r.returns) > 1:
+            row.update({f"return_robot_{i}": v for i, v in enumerate(r.returns)})
+        row.update({f"success_ema_gap{g}": v for g, v in self.ema.items()})
+        row["wall_s"] = round(self.wall_s, 3)
+        self.recorder.row("episodes.csv", row)
+        tb = {k: v for k, v in row.items() if k not in ("event", "gap", "wall_s") and not k.startswith("success_ema")}
+        self.recorder.scalars("episode", tb, self.env_steps)
+        self.recorder.scalars("success_ema", {f"gap{g}": v for g, v in self.ema.items()}, self.env_steps)
+
+    def _eval_due(self) -> bool:
+        if self.last_eval_episode == self.episode or not self.gaps:
+            return False
+        every = self.cfg.eval_every
+        return (every > 0 and self.episode > 0 and self.episode % every == 0) or (self.finished() and self.episode > 0)
+
+    def _evaluate(self) -> bool:
+        """Evaluate both policies on every gap; nothing is written when a stop interrupts it."""
+        cfg = self.cfg
+        gen_seed = (self.eval_seed + 1_000_003 * self.episode) % (2**63 - 1)
+        summary: dict[str, dict[int, float]] = {}
+        rows: list[dict[str, Any]] = []
+        scalars: list[tuple[str, dict[str, float]]] = []
+        for policy, mode, n in (("greedy", "greedy", cfg.eval_greedy_episodes),
+                                ("stochastic", "explore", cfg.eval_episodes)):
+            if n == 0:
+                continue
+            gen = torch.Generator().manual_seed(gen_seed)
+            stats = evaluate(self.eval_env, self.observer, self.learners, self.gaps, mode, n, gen,  # type: ignore[arg-type]
+                             lambda: self._stop)
+            if stats is None:
+                return False
+            summary[policy] = {g: s.success_rate for g, s in stats.items()}
+            base = {"episode": self.episode, "env_steps": self.env_steps, "updates": self.updates, "policy": policy}
+            for g, st in stats.items():
+                rows.append({**base, "gaps": str(g), "episodes": st.episodes, "success_rate": st.success_rate,
+                             "mean_return": st.mean_return, "mean_length": st.mean_length})
+            buckets = bucket_rates(stats)
+            rows += [{**base, "gaps": name, "episodes": "", "success_rate": rate} for name, rate in buckets.items()]
+            scalars.append((f"eval_{policy}", {**{f"success_gap{g}": st.success_rate for g, st in stats.items()},
+                                               **{f"success_{k}": v for k, v in buckets.items()}}))
+        for row in rows:
+            self.recorder.row("eval.csv", row)
+        for prefix, values in scalars:
+            self.recorder.scalars(prefix, values, self.env_steps)
+        self.last_eval_episode = self.episode
+        self.last_eval = summary
+        return True
+
+    # ------------------------------------------------------------------ checkpoints
+    def state_dict(self) -> dict[str, Any]:
+        """The whole run (module docstring)."""
+        env_rng = self.env.np_random if isinstance(self.env, AssemblyEnv) else None
+        return {
+            "format": CHECKPOINT_FORMAT,
+            "config": self.cfg.to_dict(),
+            "counters": {"episode": self.episode, "env_steps": self.env_steps,
+                         "last_eval_episode": self.last_eval_episode, "wall_s": self.wall_s},
+            "rng": {
+                "python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state(),
+                "episodes": self.rng.bit_generator.state, "act": self.act_gen.get_state(),
+                "env": env_rng.bit_generator.state if env_rng is not None else None,
+            },
+            "agents": [{"learner": a.learner.state_dict(), "buffer": a.buffer.state_dict(), "updates": a.updates,
+                        "credit": a.credit, "sums": dict(a.sums), "count": a.count} for a in self.agents],
+            "ema": dict(self.ema),
+            "last_eval": self.last_eval,
+            "records": self.recorder.offsets(),
+        }
+
+    def _load(self, payload: dict[str, Any]) -> None:
+        c = payload["counters"]
+        self.episode, self.env_steps = int(c["episode"]), int(c["env_steps"])
+        self.last_eval_episode, self.wall_offset = int(c["last_eval_episode"]), float(c["wall_s"])
+        rng = payload["rng"]
+        random.setstate(rng["python"])
+        np.random.set_state(rng["numpy"])
+        torch.set_rng_state(rng["torch"])
+        self.rng.bit_generator.state = rng["episodes"]
+        self.act_gen.set_state(rng["act"])
+        if rng.get("env") is not None and isinstance(self.env, AssemblyEnv):
+            gen = np.random.default_rng()
+            gen.bit_generator.state = rng["env"]
+            self.env.np_random = gen
+        if len(payload["agents"]) != len(self.agents):
+            raise ConfigError("the checkpoint has a different number of agents than the configuration")
+        for ag, st in zip(self.agents, payload["agents"]):
+            try:
+                ag.learner.load_state_dict(st["learner"])
+            except (RuntimeError, KeyError, ValueError) as exc:
+                first = str(exc).splitlines()[0]
+                raise ConfigError(f"the checkpoint's networks do not match the configuration: {first}") from exc
+            ag.buffer.load_state_dict(st["buffer"])
+            ag.updates, ag.credit = int(st["updates"]), float(st["credit"])
+            ag.sums, ag.count = dict(st["sums"]), int(st["count"])
+        self.ema = {int(g): float(v) for g, v in payload["ema"].items()}
+        self.last_eval = payload.get("last_eval", {})
+        self.recorder.truncate(payload["records"])
+
+    def save(self, path: Path | None = None) -> Path:
+        """Write the checkpoint atomically (temporary file, then ``os.replace``); returns its path."""
+        path = path or self.out_dir / CHECKPOINT_NAME
+        save_checkpoint(path, self.state_dict())
+        return path
+
+
+@dataclass
+class Policy:
+    """A trained policy loaded from a checkpoint (:func:`load_policy`)."""
+
+    cfg: TrainConfig
+    env: Env
+    observer: Observer
+    learners: list[Learner]
+    gaps: list[int]
+    episode: int
+
+
+def load_policy(path: Path | str) -> Policy:
+    """The learners of a checkpoint with a fresh environment of its configuration (for evaluation).
+
+    Raises:
+        FileNotFoundError, ConfigError: as :func:`load_checkpoint`.
+    """
+    payload = load_checkpoint(path)
+    cfg = TrainConfig.from_dict(payload["config"])
+    torch.set_num_threads(cfg.threads)
+    env = make_env(cfg)
+    observer = Observer.for_env(env, cfg.encoder)
+    learners: list[Learner] = []
+    for st in payload["agents"]:
+        learner = build_learner(cfg.algo, observer.codec, cfg.net, cfg.learner).to(cfg.torch_device())
+        learner.load_state_dict(st["learner"])
+        learners.append(learner)
+    return Policy(cfg, env, observer, learners, eval_gaps(env), int(payload["counters"]["episode"]))
+
+
+def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
+    """``torch.save`` to a temporary file beside ``path``, ``fsync``, then ``os.replace``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        with open(tmp, "wb") as f:
+            torch.save(payload, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def load_checkpoint(path: Path | str) -> dict[str, Any]:
+    """A checkpoint written by :meth:`Trainer.save` (a pickle: load only files you trust).
+
+    Raises:
+        FileNotFoundError: no such file.
+        ConfigError: not a drystone checkpoint.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no checkpoint at {path}")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:
+        raise ConfigError(f"{path} is not a readable checkpoint: {exc}") from exc
+    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
+        raise ConfigError(f"{path} is not a {CHECKPOINT_FORMAT} file")
+    return payload
+
+
+__all__ = [
+    "CHECKPOINT_NAME", "EMA_DECAY", "GAP_BUCKETS", "EpisodeResult", "GapStats", "Policy", "RunResult", "Trainer",
+    "bucket_rates", "evaluate", "load_checkpoint", "load_policy", "play_episode", "save_checkpoint",
+]

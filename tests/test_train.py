@@ -1,0 +1,240 @@
+"""Training: configuration overrides, presets, resume = uninterrupted, the CLI commands, a learning test."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("torch_geometric")
+
+from drystone.train.cli import add_commands
+from drystone.train.config import ConfigError, TrainConfig, known_keys, parse_value
+from drystone.train.loop import CHECKPOINT_NAME, Trainer, load_checkpoint
+from drystone.train.presets import PRESETS, get_preset
+from drystone.train.records import read_csv
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["channels=4", "conv_layers=1", "fc_layers=1", "fc_width=8", "batch_size=8", "log_every=5",
+        "eval_episodes=2", "gnn_layers=2", "gnn_hidden=8", "gnn_in_channels=4"]
+
+
+def tiny(preset: str = "quick-sac", *extra: str) -> TrainConfig:
+    return get_preset(preset).with_overrides([*TINY, *extra])
+
+
+# ------------------------------------------------------------------ configuration
+def test_override_keys_are_unique_and_parse_by_type():
+    keys = known_keys()
+    assert keys["lr"] == "learner" and keys["channels"] == "net" and keys["episodes"] == ""
+    cfg = TrainConfig().with_overrides(["lr=3e-4", "net.channels=16", "dueling=false", "gaps=1,4",
+                                        "lower_bound_v=none", "total_steps=1e4", "encoder=od"])
+    assert cfg.learner.lr == 3e-4 and cfg.net.channels == 16 and cfg.net.dueling is False
+    assert cfg.gaps == (1, 4) and cfg.learner.lower_bound_v is None and cfg.total_steps == 10_000
+    assert cfg.encoder == "od"
+    assert TrainConfig.from_dict(cfg.to_dict()) == cfg
+    assert parse_value("0.5", float) == 0.5
+
+
+@pytest.mark.parametrize("item,message", [
+    ("chanels=3", "unknown key 'chanels'; did you mean 'channels'?"),
+    ("learner.channels=3", "unknown key 'learner.channels'"),
+    ("foo.lr=1", "unknown section 'foo'"),
+    ("lr", "is not key=value"),
+    ("batch_size=1.5", "batch_size must be an integer"),
+    ("encoder=cnn", "encoder must be one of od, oi, graph"),
+    ("dueling=maybe", "dueling must be true or false"),
+    ("gamma=2", "gamma must be in [0, 1]"),
+    ("gaps=1", "gaps needs 2 comma-separated values"),
+])
+def test_bad_overrides_are_one_line_errors(item, message):
+    with pytest.raises(ConfigError) as err:
+        TrainConfig().with_overrides([item])
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_presets_are_the_thesis_tables():
+    names = ["exp5.1-od", "exp5.1-oi", "exp5.1-gnn", "exp5.2-central", "exp5.2-decentral", "exp5.3-sac", "exp5.3-a2c"]
+    for name in names:
+        assert name in PRESETS and f"{name}-cpu" in PRESETS
+        cpu_doc = PRESETS[f"{name}-cpu"].__doc__
+        assert "measured" in cpu_doc and "min" in cpu_doc, name
+    od, gnn, sac, a2c = (get_preset(n) for n in ("exp5.1-od", "exp5.1-gnn", "exp5.3-sac", "exp5.3-a2c"))
+    assert (od.setup, od.encoder, od.episodes, od.buffer_size) == ("exp5.1", "od", 10_000, 5_000)
+    assert (od.net.channels, od.net.conv_layers, od.net.fc_layers, od.net.fc_width, od.net.dueling) == (64, 4, 3, 64, True)
+    lc = od.learner
+    assert (lc.gamma, lc.batch_size, lc.lr, lc.target_entropy, lc.tau, lc.weight_decay) == (0.9, 512, 1e-4, 1.8, 5e-4, 1e-4)
+    assert (lc.init_alpha, lc.lr_alpha, lc.lower_bound_v) == (1.0, 1e-3, -2.0)
+    assert (gnn.encoder, gnn.net.gnn_layers, gnn.net.gnn_hidden, gnn.learner.init_alpha, gnn.learner.lr_alpha) == \
+        ("graph", 5, 64, 0.01, 1e-4)
+    assert (sac.setup, sac.encoder, sac.net.conv_layers, sac.net.fc_width, sac.learner.batch_size, sac.episodes) == \
+        ("exp5.3", "oi", 6, 128, 256, 70_000)
+    assert (a2c.algo, a2c.learner.epsilon, a2c.episodes) == ("a2c", 0.03, 100_000)
+    c, d = get_preset("exp5.2-central"), get_preset("exp5.2-decentral")
+    assert (c.setup, c.encoder, c.episodes, c.buffer_size, c.training) == ("exp5.2", "od", 40_000, 500, "central")
+    assert (d.training, d.reward_sharing) == ("decentral", "shared")
+    for name in PRESETS:
+        assert get_preset(name).preset == name
+
+
+# ------------------------------------------------------------------ resume = uninterrupted
+class Crash(Exception):
+    pass
+
+
+def rows(out: Path, name: str) -> list[dict[str, str]]:
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in read_csv(out / name)]
+
+
+def run_straight(cfg: TrainConfig, out: Path) -> None:
+    tr = Trainer(cfg, out, tensorboard=False)
+    tr.run()
+    tr.close()
+
+
+@pytest.mark.parametrize("preset,extra", [
+    ("quick-sac", ()),
+    ("quick-a2c", ()),
+    ("quick-sac", ("encoder=graph",)),
+    ("exp5.2-decentral-cpu", ("max_blocks=4", "gaps=1,2")),
+])
+def test_a_killed_and_resumed_run_gives_the_same_metrics(tmp_path, preset, extra):
+    cfg = tiny(preset, "episodes=14", "checkpoint_every=4", "eval_every=6", "buffer_size=30", *extra)
+    run_straight(cfg, tmp_path / "a")
+
+    # crash (no cleanup, no final checkpoint) after episode 7: the last checkpoint is at episode 4 and
+    # the logs already hold rows of episodes 5-7
+    def crash(t: Trainer) -> None:
+        if t.episode == 7:
+            raise Crash
+
+    tr = Trainer(cfg, tmp_path / "b", tensorboard=False)
+    with pytest.raises(Crash):
+        tr.run(crash)
+    tr.close()
+    assert load_checkpoint(tmp_path / "b" / CHECKPOINT_NAME)["counters"]["episode"] == 4
+    assert len(read_csv(tmp_path / "b" / "episodes.csv")) == 7
+    # a graceful stop (Ctrl-C) after episode 10, then the rest
+    tr = Trainer.resume(tmp_path / "b", tensorboard=False)
+    assert tr.episode == 4
+    tr.run(lambda t: t.request_stop() if t.episode == 10 else None)
+    tr.close()
+    assert load_checkpoint(tmp_path / "b" / CHECKPOINT_NAME)["counters"]["episode"] == 10
+    tr = Trainer.resume(tmp_path / "b", tensorboard=False)
+    result = tr.run()
+    tr.close()
+    assert result.status == "finished" and result.episodes == 14
+    for name in ("episodes.csv", "train.csv", "eval.csv"):
+        a, b = rows(tmp_path / "a", name), rows(tmp_path / "b", name)
+        assert len(a) > 0 and a == b, name
+    ca = load_checkpoint(tmp_path / "a" / CHECKPOINT_NAME)
+    cb = load_checkpoint(tmp_path / "b" / CHECKPOINT_NAME)
+    for sa, sb in zip(ca["agents"], cb["agents"]):
+        for k, v in sa["learner"]["modules"].items():
+            assert torch.equal(v, sb["learner"]["modules"][k]), k
+
+
+def test_checkpoint_holds_optimiser_buffer_and_generators(tmp_path):
+    run_straight(tiny("quick-sac", "episodes=6"), tmp_path)
+    ck = load_checkpoint(tmp_path / CHECKPOINT_NAME)
+    assert set(ck["rng"]) == {"python", "numpy", "torch", "episodes", "act", "env"}
+    agent = ck["agents"][0]
+    assert {"opt_actor", "opt_critics", "opt_alpha", "modules"} <= set(agent["learner"])
+    assert agent["buffer"]["size"] == ck["counters"]["env_steps"]
+    assert not list(tmp_path.glob(".checkpoint.pt.tmp*"))
+    assert json.loads((tmp_path / "config.json").read_text())["preset"] == "quick-sac"
+
+
+def test_replay_memory_bound_is_checked(tmp_path):
+    with pytest.raises(ConfigError, match="lower buffer_size or raise buffer_mib"):
+        Trainer(tiny("quick-sac", "buffer_size=100000", "buffer_mib=1"), tmp_path, tensorboard=False)
+
+
+# ------------------------------------------------------------------ the CLI
+def cli(*argv: str) -> int:
+    parser = argparse.ArgumentParser(prog="drystone")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_commands(sub)
+    args = parser.parse_args(list(argv))
+    return int(args.func(args))
+
+
+def test_every_cli_command_smoke_runs(tmp_path, capsys):
+    out = tmp_path / "run"
+    sets = [a for kv in TINY for a in ("--set", kv)]
+    assert cli("train", "--preset", "quick-sac", *sets, "--set", "episodes=3", "--out", str(out), "--no-progress") == 0
+    assert "status=finished episodes=3" in capsys.readouterr().out
+    assert {"config.json", "checkpoint.pt", "episodes.csv", "eval.csv"} <= {p.name for p in out.iterdir()}
+    assert (out / "tb").is_dir()
+    assert cli("train", "--out", str(out), "--resume", "--set", "episodes=5") == 0     # with the progress bar
+    assert "episodes=5" in capsys.readouterr().out
+    assert cli("eval", str(out / CHECKPOINT_NAME), "--episodes", "2") == 0
+    text = capsys.readouterr().out
+    assert "greedy" in text and "stochastic" in text and "1-4" in text
+    assert cli("eval", str(out), "--episodes", "1", "--json") == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(report["greedy"]["success_rate"]) == {"1", "2"} and report["episode"] == 5
+    assert cli("train", "--list-presets") == 0
+    assert "exp5.3-a2c-cpu" in capsys.readouterr().out
+    assert cli("train", "--list-keys") == 0
+    assert "learner.lr = 0.0001" in capsys.readouterr().out
+
+
+def test_cli_errors_are_one_line_with_status_2(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert cli("train", "--preset", "quick-sac", "--set", "chanels=4", "--out", str(out)) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "did you mean 'channels'" in err
+    assert cli("train", "--preset", "nope") == 2
+    assert cli("train") == 2
+    assert cli("train", "--out", str(tmp_path / "none"), "--resume") == 2
+    assert cli("eval", str(tmp_path / "none.pt")) == 2
+    assert cli("train", "--preset", "quick-sac", *[a for kv in TINY for a in ("--set", kv)], "--set", "episodes=1",
+               "--out", str(out), "--no-progress", "--no-tensorboard") == 0
+    capsys.readouterr()
+    assert cli("train", "--preset", "quick-sac", "--out", str(out)) == 2
+    assert "already holds a run" in capsys.readouterr().err
+    assert cli("train", "--preset", "quick-a2c", "--out", str(out), "--resume") == 2
+
+
+def test_ctrl_c_writes_a_checkpoint_and_resume_continues(tmp_path):
+    out = tmp_path / "run"
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    sets = [a for kv in TINY for a in ("--set", kv)]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "drystone.train", "train", "--preset", "quick-sac", *sets, "--set", "episodes=100000",
+         "--set", "eval_every=0", "--out", str(out), "--no-progress", "--no-tensorboard"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    deadline = time.time() + 60
+    while time.time() < deadline and not (out / "episodes.csv").exists():
+        time.sleep(0.2)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "status=interrupted" in stdout and "writing a checkpoint" in stderr
+    ck = load_checkpoint(out / CHECKPOINT_NAME)
+    assert ck["counters"]["episode"] == len(read_csv(out / "episodes.csv")) > 0
+
+
+# ------------------------------------------------------------------ learning
+@pytest.mark.slow
+def test_sac_learns_the_quick_task(tmp_path):
+    """SAC reaches ≥ 80 % greedy success on gaps 1–2 of ``quick`` (about 40 s on the 2-core machine)."""
+    cfg = get_preset("quick-sac").with_overrides(["episodes=500", "eval_every=100", "seed=0"])
+    t0 = time.perf_counter()
+    tr = Trainer(cfg, tmp_path, tensorboard=False)
+    result = tr.run()
+    tr.close()
+    greedy = result.last_eval["greedy"]
+    rate = sum(greedy.values()) / len(greedy)
+    assert rate >= 0.8, (greedy, time.perf_counter() - t0)
