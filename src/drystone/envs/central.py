@@ -11,9 +11,8 @@ from gymnasium import spaces
 
 from drystone.encoders.grid import grid_encoder
 from drystone.envs.actions import ActionSet
-from drystone.envs.core import BuildState, EnvConfig, sequential_step
+from drystone.envs.core import BuildState, EnvConfig, sequential_step, task_from_options
 from drystone.sim.physics import StaticsSolver
-from drystone.tasks.layouts import Task
 
 
 def _n_regions(config: EnvConfig) -> int:
@@ -118,16 +117,7 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         Options: ``{"gap": g}`` picks the gap (layouts with ``make(gap)``), ``{"task": Task}`` a task.
         """
         super().reset(seed=seed)
-        options = options or {}
-        if "task" in options:
-            task: Task = options["task"]
-        elif "gap" in options:
-            make = getattr(self.config.layout, "make", None)
-            if make is None:
-                raise ValueError(f"the layout {type(self.config.layout).__name__} has no gaps to choose from")
-            task = make(int(options["gap"]))
-        else:
-            task = self.config.layout.sample(self.np_random)
+        task = task_from_options(self.config.layout, options, self.np_random)
         self.state = BuildState(task.structure, task, robot=0, steps=0)
         self._mask = self._compute_mask()
         return self._obs(), self._info()

@@ -19,7 +19,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -129,6 +129,26 @@ class RobotStep:
     event: Event
     outcome: StepOutcome
     structure: Structure
+
+
+def task_from_options(layout: Layout, options: dict[str, Any] | None, rng: np.random.Generator) -> Task:
+    """The task of a reset: ``options["task"]`` if given, else ``layout.make(options["gap"])``, else a
+    task sampled with ``rng``.
+
+    Raises:
+        ValueError: a gap was asked of a layout without gaps (or outside its range).
+    """
+    options = options or {}
+    if "task" in options:
+        task: Task = options["task"]
+        return task
+    if "gap" in options:
+        make = getattr(layout, "make", None)
+        if make is None:
+            raise ValueError(f"the layout {type(layout).__name__} has no gaps to choose from")
+        made: Task = make(int(options["gap"]))
+        return made
+    return layout.sample(rng)
 
 
 def decoded_offset(structure: Structure, aset: ActionSet, d: Decoded) -> tuple[int, int]:

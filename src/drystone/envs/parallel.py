@@ -18,9 +18,15 @@ from pettingzoo import ParallelEnv
 
 from drystone.encoders.grid import grid_encoder
 from drystone.envs.actions import ActionSet
-from drystone.envs.core import BuildState, EnvConfig, place_block, release_for_placement, try_finish
+from drystone.envs.core import (
+    BuildState,
+    EnvConfig,
+    place_block,
+    release_for_placement,
+    task_from_options,
+    try_finish,
+)
 from drystone.sim.physics import StaticsSolver
-from drystone.tasks.layouts import Task
 from drystone.tasks.rewards import Aggregation, StepOutcome, aggregate
 
 
@@ -143,16 +149,7 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
         """Start an episode; options as :meth:`drystone.envs.central.AssemblyEnv.reset`."""
         if seed is not None:
             self._rng = np.random.default_rng(seed)
-        options = options or {}
-        if "task" in options:
-            task: Task = options["task"]
-        elif "gap" in options:
-            make = getattr(self.config.layout, "make", None)
-            if make is None:
-                raise ValueError(f"the layout {type(self.config.layout).__name__} has no gaps to choose from")
-            task = make(int(options["gap"]))
-        else:
-            task = self.config.layout.sample(self._rng)
+        task = task_from_options(self.config.layout, options, self._rng)
         self.agents = list(self.possible_agents)
         self.state = BuildState(task.structure, task, robot=-1, steps=0)
         self._masks = self._compute_masks()
