@@ -28,4 +28,5 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'drystone.train' has no attribute {name!r}")
 
 
-__all__ = sorted(_WHERE)
+__all__ = ["PRESETS", "ConfigError", "RunResult", "TrainConfig", "Trainer", "evaluate", "get_preset",
+           "load_checkpoint", "load_policy"]

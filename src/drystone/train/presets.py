@@ -47,9 +47,9 @@ def get_preset(name: str) -> TrainConfig:
 
 
 def describe(name: str) -> str:
-    """The first line of a preset's docstring."""
-    doc = PRESETS[name].__doc__ or ""
-    return doc.strip().splitlines()[0] if doc.strip() else ""
+    """The first paragraph of a preset's docstring, on one line."""
+    doc = (PRESETS[name].__doc__ or "").strip()
+    return " ".join(doc.split("\n\n")[0].split())
 
 
 # Table 4 (both CNN agents, exp 5.1) = Table 6 (OD agents, exp 5.2)
@@ -146,11 +146,11 @@ def _cpu(cfg: TrainConfig, **changes: object) -> TrainConfig:
 
 @_preset("exp5.1-od-cpu")
 def exp51_od_cpu() -> TrainConfig:
-    """Exp 5.1 OD SAC for 2 CPU cores, about 30 min: 16 channels, 2+1 convs, 2×64 FC, batch 64, 19 000 steps.
+    """Exp 5.1 OD SAC for 2 CPU cores (about 30 min): 16 channels, 2+1 convs, 2×64 FC, batch 64, 20 000 steps.
 
-    Cost measured on the project's 2-core machine: 10.5 steps/s with their updates
-    (``benchmarks/bench_train.py``, 400 steps, evaluation excluded) → about 30 min; a 1-minute
-    ``drystone train`` run (evaluation and checkpoints included) did 692 steps in 59.7 s → about
+    Cost measured on the project's 2-core machine: 11.6 steps/s with their updates
+    (``benchmarks/bench_train.py``, 400 steps, evaluation excluded) → about 29 min; a 1-minute
+    ``drystone train`` run (evaluation and checkpoints included) did 730 steps in 59.4 s → about
     27 min.
     """
     return _cpu(exp51_od(), episodes=10_000, total_steps=20_000)
@@ -158,11 +158,11 @@ def exp51_od_cpu() -> TrainConfig:
 
 @_preset("exp5.1-oi-cpu")
 def exp51_oi_cpu() -> TrainConfig:
-    """Exp 5.1 OI SAC for 2 CPU cores, about 30 min: 16 channels, 2+1 convs, 2×64 FC, batch 64, 17 500 steps.
+    """Exp 5.1 OI SAC for 2 CPU cores (about 30 min): 16 channels, 2+1 convs, 2×64 FC, batch 64, 20 000 steps.
 
-    Cost measured on the project's 2-core machine: 10.5 steps/s with their updates
+    Cost measured on the project's 2-core machine: 11.8 steps/s with their updates
     (``benchmarks/bench_train.py``, 400 steps, evaluation excluded) → about 28 min; a 1-minute
-    ``drystone train`` run (evaluation and checkpoints included) did 655 steps in 60.0 s → about
+    ``drystone train`` run (evaluation and checkpoints included) did 731 steps in 59.6 s → about
     27 min.
     """
     return _cpu(exp51_oi(), episodes=10_000, total_steps=20_000)
@@ -170,11 +170,11 @@ def exp51_oi_cpu() -> TrainConfig:
 
 @_preset("exp5.1-gnn-cpu")
 def exp51_gnn_cpu() -> TrainConfig:
-    """Exp 5.1 GNN SAC for 2 CPU cores, about 30 min: 3 gated convolutions × 32, batch 32, 11 000 steps.
+    """Exp 5.1 GNN SAC for 2 CPU cores (about 30 min): 3 gated convolutions × 32, batch 32, 11 000 steps.
 
-    Cost measured on the project's 2-core machine: 5.9 steps/s with their updates
+    Cost measured on the project's 2-core machine: 6.0 steps/s with their updates
     (``benchmarks/bench_train.py``, 400 steps, evaluation excluded) → about 31 min; a 1-minute
-    ``drystone train`` run (evaluation and checkpoints included) did 383 steps in 59.0 s → about
+    ``drystone train`` run (evaluation and checkpoints included) did 385 steps in 59.4 s → about
     28 min.
     """
     cfg = exp51_gnn()
@@ -183,35 +183,35 @@ def exp51_gnn_cpu() -> TrainConfig:
 
 @_preset("exp5.2-central-cpu")
 def exp52_central_cpu() -> TrainConfig:
-    """Exp 5.2 supervisor OD SAC for 2 CPU cores, about 30 min: 16 channels, 2+1 convs, batch 64, 32 000 steps.
+    """Exp 5.2 supervisor OD SAC for 2 CPU cores (about 30 min): 16 channels, 2+1 convs, batch 64, 32 000 steps.
 
-    Cost measured on the project's 2-core machine: 17.9 steps/s with their updates
-    (``benchmarks/bench_train.py``, 400 steps, evaluation excluded) → about 30 min; a 1-minute
-    ``drystone train`` run (evaluation and checkpoints included) did 1129 steps in 59.7 s → about
-    28 min.
+    Cost measured on the project's 2-core machine: 18.8 steps/s with their updates
+    (``benchmarks/bench_train.py``, 400 steps, evaluation excluded) → about 28 min; a 1-minute
+    ``drystone train`` run (evaluation and checkpoints included) did 1203 steps in 59.7 s → about
+    26 min.
     """
     return _cpu(exp52_central(), episodes=40_000, total_steps=32_000)
 
 
 @_preset("exp5.2-decentral-cpu")
 def exp52_decentral_cpu() -> TrainConfig:
-    """Exp 5.2 two OD SAC agents for 2 CPU cores, about 30 min: 16 channels, 2+1 convs, batch 64, 16 000 rounds.
+    """Exp 5.2 two OD SAC agents for 2 CPU cores (about 30 min): 16 channels, 2+1 convs, batch 64, 16 000 rounds.
 
-    Cost measured on the project's 2-core machine: 9.2 rounds/s with their updates
-    (``benchmarks/bench_train.py``, 400 rounds, evaluation excluded) → about 29 min; a 1-minute
-    ``drystone train`` run (evaluation and checkpoints included) did 600 rounds in 59.6 s → about
-    26 min.
+    Cost measured on the project's 2-core machine: 9.6 rounds/s with their updates
+    (``benchmarks/bench_train.py``, 400 rounds, evaluation excluded) → about 28 min; a 1-minute
+    ``drystone train`` run (evaluation and checkpoints included) did 486 rounds in 59.5 s → about
+    33 min.
     """
     return _cpu(exp52_decentral(), episodes=40_000, total_steps=16_000)
 
 
 @_preset("exp5.3-sac-cpu")
 def exp53_sac_cpu() -> TrainConfig:
-    """Exp 5.3 OI SAC for 2 CPU cores, about 30 min: 16 channels, 3+1 convs, 2×64 FC, batch 64, 9 000 steps.
+    """Exp 5.3 OI SAC for 2 CPU cores (about 30 min): 16 channels, 3+1 convs, 2×64 FC, batch 64, 10 000 steps.
 
-    Cost measured on the project's 2-core machine: 5.0 steps/s with their updates
-    (``benchmarks/bench_train.py``, 400 steps, evaluation excluded) → about 30 min; a 1-minute
-    ``drystone train`` run (evaluation and checkpoints included) did 355 steps in 60.5 s → about
+    Cost measured on the project's 2-core machine: 5.7 steps/s with their updates
+    (``benchmarks/bench_train.py``, 400 steps, evaluation excluded) → about 29 min; a 1-minute
+    ``drystone train`` run (evaluation and checkpoints included) did 386 steps in 60.1 s → about
     26 min.
     """
     return _cpu(exp53_sac(), net=replace(CPU_NET, conv_layers=3), episodes=70_000, total_steps=10_000,
@@ -220,15 +220,15 @@ def exp53_sac_cpu() -> TrainConfig:
 
 @_preset("exp5.3-a2c-cpu")
 def exp53_a2c_cpu() -> TrainConfig:
-    """Exp 5.3 OI A2C for 2 CPU cores, about 30 min: 16 channels, 3+1 convs, 2×64 FC, batch 64, 18 000 steps.
+    """Exp 5.3 OI A2C for 2 CPU cores (about 30 min): 16 channels, 3+1 convs, 2×64 FC, batch 64, 24 000 steps.
 
-    Cost measured on the project's 2-core machine: 10.4 steps/s with their updates
+    Cost measured on the project's 2-core machine: 13.8 steps/s with their updates
     (``benchmarks/bench_train.py``, 400 steps, evaluation excluded) → about 29 min; a 1-minute
-    ``drystone train`` run (evaluation and checkpoints included) did 653 steps in 59.9 s → about
+    ``drystone train`` run (evaluation and checkpoints included) did 854 steps in 59.6 s → about
     28 min.
 
-    Twice the SAC preset's steps: the thesis gave A2C the same training time (its updates are
-    about half as dear); for the same number of updates, ``--set total_steps=9000``.
+    More steps than the SAC preset: the thesis gave A2C the same training time (its updates cost
+    about half as much here); for the same number of updates use ``--set total_steps=10000``.
     """
     return replace(exp53_sac_cpu(), algo="a2c", episodes=100_000, total_steps=24_000)
 
