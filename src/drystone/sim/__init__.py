@@ -59,8 +59,8 @@ from drystone.sim.structure import (
     Element,
     Placed,
     PlacementError,
-    Preview,
     PlacementStatus,
+    Preview,
     Structure,
     default_solver,
 )

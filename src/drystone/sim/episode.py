@@ -354,13 +354,7 @@ def loads_episode(text: str) -> EpisodeSpec:
     Raises:
         EpisodeFileError: bad JSON or malformed content.
     """
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise EpisodeFileError(f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
-    except RecursionError:
-        raise EpisodeFileError("not an episode file: the JSON is nested too deeply") from None
-    return parse_episode(data)
+    return parse_episode(fileio.decode_json(text, EpisodeFileError, "episode file"))
 
 
 def load_episode(path: str | os.PathLike[str]) -> EpisodeSpec:

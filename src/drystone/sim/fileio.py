@@ -249,13 +249,17 @@ def loads_structure(text: str) -> StructureSpec:
     Raises:
         StructureFileError: bad JSON or malformed content.
     """
+    return parse_structure(decode_json(text, StructureFileError, "structure file"))
+
+
+def decode_json(text: str, error: type[ValueError], kind: str) -> object:
+    """``json.loads(text)``, with bad or too deeply nested JSON raised as ``error`` in one line."""
     try:
-        data = json.loads(text)
+        return json.loads(text)
     except json.JSONDecodeError as exc:
-        raise StructureFileError(f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+        raise error(f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
     except RecursionError:
-        raise StructureFileError("not a structure file: the JSON is nested too deeply") from None
-    return parse_structure(data)
+        raise error(f"not a {kind}: the JSON is nested too deeply") from None
 
 
 @dataclass(frozen=True)
