@@ -320,6 +320,9 @@ def build_parser() -> argparse.ArgumentParser:
         pass
     else:
         add_train_commands(sub)
+    from drystone.scale.cli import add_commands as add_scale_commands
+
+    add_scale_commands(sub)  # Ray is imported only when the command runs
     return parser
 
 

@@ -15,10 +15,61 @@ The setup is one of the environments' named setups (quick, exp5.1, exp5.2, exp5.
 its range.  --mode last places every block against the last one (the thesis's macro-action), --mode
 any against any ground or block.  Exit status 0 when a plan was found and replays to a success, 1 when
 none was found within the budget (the reason is printed), 2 for bad arguments.
+
+Many gaps at once: --gaps LIST (N, LO-HI or a comma-separated mix) plans each gap with --budget seconds
+and writes OUT/gapN.json for every plan found (-o is then a folder); --ray plans one gap per Ray task
+(a local Ray with all cores, or a cluster with --address; pip install 'drystone[ray]').  The plans are
+the same with and without --ray (the search is deterministic for a seed while it ends within its
+budget).  Exit status 0 when every gap has a plan, 1 when some has none.
+
+  drystone plan --gap 10 -o out/bridge.json
+  drystone plan --gaps 1-19 -o out/plans --ray --budget 120
 """
 
 
+def _cmd_plan_gaps(args: argparse.Namespace) -> int:
+    from drystone.scale import RayNotInstalled, plan_gaps
+    from drystone.train.experiments import parse_seeds
+
+    def fail(msg: str) -> int:
+        print(f"drystone plan: {msg}", file=sys.stderr)
+        return 2
+
+    if args.gif or args.html:
+        return fail("--gif and --html go with --gap (one plan); with --gaps render OUT/gapN.json afterwards")
+    try:
+        gaps = parse_seeds(args.gaps)
+    except ValueError:
+        return fail(f"--gaps {args.gaps!r}: write N, LO-HI or a comma-separated list (e.g. 1-19 or 3,5,8-10)")
+    if args.output.exists() and not args.output.is_dir():
+        return fail(f"with --gaps, -o must be a folder; {args.output} is a file")
+    try:
+        results = plan_gaps(args.setup, gaps, args.mode, args.budget, args.seed, args.algorithm,
+                            out_dir=args.output, use_ray=args.ray, address=args.address, temp_dir=args.ray_temp)
+    except (ValueError, RayNotInstalled) as exc:
+        return fail(str(exc))
+    except OSError as exc:
+        return fail(f"cannot write to {args.output}: {exc.strerror or exc}")
+    for r in results:
+        if r.found:
+            print(f"gap {r.gap} ({r.setup}, {r.mode}): {r.n_blocks} blocks, {r.nodes} nodes, {r.lp_solves} LP "
+                  f"solves, {r.seconds:.2f} s -> {args.output / f'gap{r.gap}.json'}")
+        else:
+            print(f"gap {r.gap} ({r.setup}, {r.mode}): {r.message}")
+    missing = [r.gap for r in results if not r.found]
+    print(f"{len(results) - len(missing)} of {len(results)} gaps planned" + (f"; none for {missing}" if missing else ""))
+    return 1 if missing else 0
+
+
 def _cmd_plan(args: argparse.Namespace) -> int:
+    if args.gaps is not None:
+        return _cmd_plan_gaps(args)
+    if args.gap is None:
+        print("drystone plan: give --gap N (one plan) or --gaps LIST (several)", file=sys.stderr)
+        return 2
+    if args.ray or args.address or args.ray_temp:
+        print("drystone plan: --ray, --address and --ray-temp go with --gaps", file=sys.stderr)
+        return 2
     from drystone.envs.registration import make_config
     from drystone.plan.planner import plan, plan_episode
     from drystone.sim.episode import replay, write_episode
@@ -93,13 +144,18 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:  # type: ignor
         "plan", help="plan a bridge with the exact simulator and write it as an episode",
         description=PLAN_HELP, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--gap", type=int, required=True, help="gap to bridge, in side lengths")
+    p.add_argument("--gap", type=int, help="gap to bridge, in side lengths")
+    p.add_argument("--gaps", metavar="LIST", help="several gaps (1-19, 3,5,8-10): -o is then a folder")
     p.add_argument("--setup", default="exp5.3", help="named setup: quick, exp5.1, exp5.2, exp5.3 (default exp5.3)")
     p.add_argument("--mode", choices=("last", "any"), default="last", help="support: the last block (default) or any element")
     p.add_argument("--budget", type=float, default=60.0, help="seconds for the whole search (default 60)")
     p.add_argument("--seed", type=int, default=0, help="seed (the search is deterministic for a seed)")
     p.add_argument("--algorithm", choices=("portfolio", "beam", "mcts"), default="portfolio", help="search (default portfolio)")
-    p.add_argument("-o", "--output", type=Path, required=True, help="episode file to write (JSON)")
+    p.add_argument("-o", "--output", type=Path, required=True,
+                   help="episode file to write (JSON); with --gaps a folder for gapN.json")
+    p.add_argument("--ray", action="store_true", help="with --gaps: one Ray task per gap")
+    p.add_argument("--address", metavar="ADDR", help="with --ray: a Ray cluster's address (e.g. auto)")
+    p.add_argument("--ray-temp", metavar="DIR", help="with --ray: Ray's temporary folder for a local Ray (short)")
     p.add_argument("--gif", type=Path, help="also write an animated GIF")
     p.add_argument("--html", type=Path, help="also write a self-contained HTML animation")
     p.set_defaults(func=_cmd_plan)

@@ -33,7 +33,14 @@ checkpoint (a second Ctrl-C aborts at once, without one).
 EVAL_HELP = """\
 Evaluate a checkpoint on every gap of its task: the greedy policy (deterministic: one episode per gap)
 and the stochastic behaviour policy (--episodes per gap), success rate and mean return, with the gap
-buckets of the thesis (1-4, 5-7, 8-10, 11-19).
+buckets of the thesis (1-4, 5-7, 8-10, 11-19).  Each gap's stochastic episodes draw from a generator
+seeded from (--seed, gap), so a gap's numbers do not depend on the other gaps evaluated.
+
+  drystone eval runs/quick-sac-seed0
+  drystone eval runs/exp5.3-sac-cpu-seed0 --ray --episodes 100      (one Ray task per gap, same numbers)
+  drystone eval CHECKPOINT --ray --address auto                    (on a running Ray cluster)
+
+--ray needs pip install 'drystone[ray]'; every Ray node must read the checkpoint at the same path.
 """
 
 
@@ -73,6 +80,10 @@ def add_commands(subparsers: Any) -> None:
                     help="stochastic-policy episodes per gap (default 10)")
     ev.add_argument("--seed", type=int, default=0, help="seed of the stochastic policy (default 0)")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
+    ev.add_argument("--gaps", metavar="LIST", help="evaluate only these gaps (e.g. 1-4,7; default all)")
+    ev.add_argument("--ray", action="store_true", help="one Ray task per gap (local Ray unless --address)")
+    ev.add_argument("--address", metavar="ADDR", help="with --ray: a Ray cluster's address (e.g. auto)")
+    ev.add_argument("--ray-temp", metavar="DIR", help="with --ray: Ray's temporary folder for a local Ray (short)")
     ev.set_defaults(func=cmd_eval)
 
 
@@ -180,10 +191,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
     """``drystone eval``."""
     if (status := _needs_torch("eval")) is not None:
         return status
-    import torch
-
     from drystone.train.config import ConfigError
-    from drystone.train.loop import CHECKPOINT_NAME, bucket_rates, evaluate, load_policy
+    from drystone.train.loop import CHECKPOINT_NAME, bucket_rates, load_policy
 
     path = Path(args.checkpoint)
     if path.is_dir():
@@ -196,13 +205,39 @@ def cmd_eval(args: argparse.Namespace) -> int:
         return _error("eval", str(exc))
     if not policy.gaps:
         return _error("eval", "the checkpoint's layout has no gaps to evaluate")
+    gaps = list(policy.gaps)
+    if args.gaps is not None:
+        from drystone.train.experiments import parse_seeds
+
+        try:
+            gaps = parse_seeds(args.gaps)
+        except ValueError:
+            return _error("eval", f"--gaps {args.gaps!r}: write N, LO-HI or a comma-separated list (e.g. 1-4,7)")
+        bad = [g for g in gaps if g not in policy.gaps]
+        if bad:
+            return _error("eval", f"--gaps {args.gaps}: the checkpoint's gaps are {policy.gaps[0]}..{policy.gaps[-1]}")
+    if (args.address or args.ray_temp) and not args.ray:
+        return _error("eval", "--address and --ray-temp go with --ray")
+    results: dict[str, Any]
+    if args.ray:
+        from drystone.scale import RayNotInstalled, evaluate_checkpoint
+
+        try:
+            results = evaluate_checkpoint(path, args.episodes, args.seed, gaps, use_ray=True, address=args.address,
+                                          temp_dir=args.ray_temp)
+        except (RayNotInstalled, ValueError) as exc:
+            return _error("eval", str(exc))
+    else:
+        from drystone.train.evaluation import evaluate_seeded
+
+        results = {name: evaluate_seeded(policy.env, policy.observer, policy.learners, gaps,  # type: ignore[arg-type]
+                                         mode, n, args.seed)  # type: ignore[arg-type]
+                   for name, mode, n in (("greedy", "greedy", 1), ("stochastic", "explore", args.episodes)) if n}
     report: dict[str, Any] = {"checkpoint": str(path), "preset": policy.cfg.preset, "episode": policy.episode}
-    for name, mode, n in (("greedy", "greedy", 1), ("stochastic", "explore", args.episodes)):
+    for name, n in (("greedy", 1), ("stochastic", args.episodes)):
         if n == 0:
             continue
-        gen = torch.Generator().manual_seed(args.seed)
-        stats = evaluate(policy.env, policy.observer, policy.learners, policy.gaps, mode, n, gen)  # type: ignore[arg-type]
-        assert stats is not None
+        stats = results[name]
         report[name] = {
             "episodes_per_gap": n,
             "success_rate": {str(g): s.success_rate for g, s in stats.items()},
@@ -216,7 +251,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     out.write(f"{path}: preset {policy.cfg.preset}, after {policy.episode} episodes\n")
     policies = [p for p in ("greedy", "stochastic") if p in report]
     out.write("gap   " + "  ".join(f"{p:>10} {'return':>7}" for p in policies) + "\n")
-    for g in policy.gaps:
+    for g in gaps:
         cells = [f"{report[p]['success_rate'][str(g)]:>10.2f} {report[p]['mean_return'][str(g)]:>7.2f}"
                  for p in policies]
         out.write(f"{g:<5} " + "  ".join(cells) + "\n")
