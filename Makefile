@@ -4,7 +4,10 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.drystone-installed
 
-.PHONY: demo test test-all bench clean
+VENV_RAY ?= .venv-ray
+STAMP_RAY := $(VENV_RAY)/.drystone-installed
+
+.PHONY: demo test test-ray test-all bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -22,10 +25,21 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
+# the whole suite again in a separate venv with Ray (its RLlib pins its own gymnasium): the core must
+# pass with it, and tests/test_scale.py's Ray tests run only here
+$(STAMP_RAY): pyproject.toml
+	$(PYTHON) -m venv $(VENV_RAY)
+	$(VENV_RAY)/bin/python -m pip install --quiet --upgrade pip
+	$(VENV_RAY)/bin/python -m pip install --quiet -e '.[ray,test,graph,learn]'
+	touch $(STAMP_RAY)
+
+test-ray: $(STAMP_RAY)
+	$(VENV_RAY)/bin/python -m pytest -q
+
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[test,bench]'
 	$(PY) benchmarks/bench_sim.py --linprog
 	$(PY) benchmarks/bench_render.py
 
 clean:
-	rm -rf $(VENV) build src/*.egg-info .pytest_cache .hypothesis
+	rm -rf $(VENV) $(VENV_RAY) build src/*.egg-info .pytest_cache .hypothesis
