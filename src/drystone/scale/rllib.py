@@ -33,21 +33,18 @@ from torch import nn
 from drystone.agents.distributions import masked_logits
 from drystone.scale._ray import RayNotInstalled, ray_session, require_ray
 
-try:
-    require_ray("rllib")
-except RayNotInstalled as _exc:
-    if __name__ == "__main__":
-        print(f"drystone.scale.rllib: {_exc}", file=sys.stderr)
-        sys.exit(2)
-    raise
-
-from ray.rllib.algorithms.ppo import PPOConfig
-from ray.rllib.core.columns import Columns
-from ray.rllib.core.rl_module.apis.value_function_api import ValueFunctionAPI
-from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
-from ray.rllib.core.rl_module.rl_module import RLModuleSpec
-from ray.rllib.core.rl_module.torch import TorchRLModule
-from ray.tune.registry import register_env
+try:  # importable without Ray (so that docs and doctests can walk the package); using it needs Ray
+    from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.rllib.core.columns import Columns
+    from ray.rllib.core.rl_module.apis.value_function_api import ValueFunctionAPI
+    from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
+    from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+    from ray.rllib.core.rl_module.torch import TorchRLModule
+    from ray.tune.registry import register_env
+except ImportError:
+    HAVE_RLLIB = False
+else:
+    HAVE_RLLIB = True
 
 CENTRAL_ENV = "drystone-central"
 """RLlib name of the centralized environment (``env_config``: ``{"setup": NAME}``)."""
@@ -73,11 +70,15 @@ def _parallel_env(env_config: dict[str, Any]) -> Any:
     return ParallelPettingZooEnv(AssemblyParallelEnv(make_config(str(env_config.get("setup", "quick")))))
 
 
-register_env(CENTRAL_ENV, _central_env)
-register_env(PARALLEL_ENV, _parallel_env)
+if HAVE_RLLIB:
+    register_env(CENTRAL_ENV, _central_env)
+    register_env(PARALLEL_ENV, _parallel_env)
+    _Bases: tuple[type, ...] = (TorchRLModule, ValueFunctionAPI)
+else:  # the class exists (for the docs) but cannot be instantiated usefully without Ray
+    _Bases = (nn.Module,)
 
 
-class MaskedActorCritic(TorchRLModule, ValueFunctionAPI):  # type: ignore[misc]
+class MaskedActorCritic(*_Bases):  # type: ignore[misc]
     """Actor-critic RLModule for ``{"observation": [C, W+1, H+1], "action_mask": [n]}`` observations.
 
     ``model_config`` keys: ``trunk`` (``"cnn"``, default, or ``"mlp"``), ``channels`` (CNN channels,
@@ -169,7 +170,7 @@ def _agents(setup: str) -> list[str]:
 
 
 def ppo_config(setup: str = "quick", multi_agent: bool = False, shared: bool = False, seed: int = 0,
-               settings: PPOSettings | None = None) -> PPOConfig:
+               settings: PPOSettings | None = None) -> Any:
     """An RLlib ``PPOConfig`` (new API stack, torch) for a drystone setup.
 
     Args:
@@ -178,9 +179,16 @@ def ppo_config(setup: str = "quick", multi_agent: bool = False, shared: bool = F
         shared: with ``multi_agent``, one module for every robot.
         seed: RLlib's seed (network initialisation, sampling, environment resets).
         settings: hyperparameters (default :class:`PPOSettings`).
+
+    Returns:
+        a ``ray.rllib.algorithms.ppo.PPOConfig``; ``.build_algo()`` makes the algorithm.
+
+    Raises:
+        RayNotInstalled: no RLlib; KeyError: unknown setup.
     """
     from drystone.envs.registration import make_config
 
+    require_ray("rllib")
     make_config(setup)  # KeyError with the known setups
     s = settings or PPOSettings()
     spec = RLModuleSpec(module_class=MaskedActorCritic, model_config=s.model_config())
