@@ -25,11 +25,11 @@ PRESETS = ["exp5.1-od-cpu", "exp5.1-oi-cpu", "exp5.1-gnn-cpu", "exp5.3-sac-cpu",
            "exp5.2-central-cpu", "exp5.2-decentral-cpu"]
 
 
-def _one(preset: str, seed: int, overrides: tuple[str, ...], root: str) -> tuple[str, str, float, int]:
+def _one(preset: str, seed: int, overrides: tuple[str, ...], root: str, tag: str) -> tuple[str, str, float, int]:
     from drystone.train.experiments import Trial, run_trial
 
     t0 = time.perf_counter()
-    out = run_trial(Trial(preset, seed, overrides), root)
+    out = run_trial(Trial(preset, seed, overrides, tag), root)
     return out.trial.name, out.status, time.perf_counter() - t0, out.env_steps
 
 
@@ -41,6 +41,7 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--root", default="runs/learning")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--tag", default="", help="variant name: runs go to ROOT/PRESET+TAG/seedN")
     ap.add_argument("--report-only", action="store_true")
     args = ap.parse_args()
 
@@ -51,12 +52,12 @@ def main() -> int:
     if not args.report_only:
         threads = max(1, (os.cpu_count() or 1) // args.jobs)
         jobs = []
-        for trial in grid(presets, parse_seeds(args.seeds), args.overrides):
+        for trial in grid(presets, parse_seeds(args.seeds), args.overrides, args.tag):
             steps = get_preset(trial.preset).total_steps
             extra = [f"threads={threads}", "checkpoint_every=50"]
             if steps is not None and args.fraction != 1:
                 extra.append(f"total_steps={max(1, round(steps * args.fraction))}")
-            jobs.append((trial.preset, trial.seed, tuple(extra) + trial.overrides, args.root))
+            jobs.append((trial.preset, trial.seed, tuple(extra) + trial.overrides, args.root, trial.tag))
         t0 = time.perf_counter()
         with ProcessPoolExecutor(args.jobs, mp_context=get_context("spawn")) as pool:
             futures = [pool.submit(_one, *j) for j in jobs]

@@ -106,6 +106,15 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
             "success": success,
         }
 
+    def observe(self, state: BuildState) -> dict[str, np.ndarray]:
+        """The observation dict (``{"observation", "action_mask"}``) this environment would return in
+        ``state``, without changing the environment (a planner uses it to query a policy at its own
+        nodes).  ``state.structure`` carries the holds; ``state.robot`` is the robot to act."""
+        mask = self.action_set.mask(state.structure, state.robot, state.task.start_ground,
+                                    self.config.remove_colliding)
+        obs = self.encoder(state) if self.encoder is not None else np.zeros((0,), np.float32)
+        return {"observation": obs, "action_mask": mask}
+
     def action_masks(self) -> np.ndarray:
         """The current mask as booleans (the sb3-contrib ``MaskablePPO`` convention)."""
         return self._mask.astype(bool)

@@ -8,8 +8,10 @@ orders of placements is one node).
   random — until the bridge stands (value 1, and the plan is returned), a dead end, or the depth limit;
   otherwise the value is the progress ``0.5 · (1 − d*/d*₀)``.
 * **Priors and leaf values** can come from a policy (``prior``, ``value`` callables): the hooks a
-  trained actor-critic plugs into (AlphaZero-style); by default the heuristic orders children and the
-  rollout evaluates leaves.
+  trained actor-critic plugs into (AlphaZero-style, :class:`drystone.plan.guide.PolicyGuide`); the
+  prior weights ``w_i`` (mean 1 over a node's children) scale the exploration term, and with
+  ``rollout_policy`` the rollouts draw children in proportion to them instead of uniformly among the
+  ``rollout_top`` best.  By default the heuristic orders children and the rollout evaluates leaves.
 """
 
 from __future__ import annotations
@@ -47,8 +49,11 @@ class MCTS:
         exploration: UCT constant ``c``.
         max_blocks: depth limit.
         seed: random seed (deterministic for a given seed).
-        prior: optional ``(structure, children) -> weights`` to bias selection (policy prior).
-        value: optional ``(structure) -> value in [0, 1]`` replacing the rollout (value network).
+        prior: optional ``(structure, children) -> weights`` to bias selection (policy prior; one
+            non-negative weight per child, mean about 1).
+        value: optional ``(structure, robot) -> value in [0, 1]`` replacing the rollout (value
+            network; ``robot`` acts next).
+        rollout_policy: rollouts draw children in proportion to ``prior`` (needs ``prior``).
     """
 
     shapes: Sequence[Shape]
@@ -61,7 +66,8 @@ class MCTS:
     max_blocks: int = 30
     seed: int = 0
     prior: Callable[[Structure, list[Child]], Sequence[float]] | None = None
-    value: Callable[[Structure], float] | None = None
+    value: Callable[[Structure, int], float] | None = None
+    rollout_policy: bool = False
 
     def search(
         self, start: Structure, time_budget: float = 60.0, node_budget: int = 100_000,
@@ -123,7 +129,7 @@ class MCTS:
             # evaluation
             if outcome is None:
                 if self.value is not None:
-                    outcome = float(self.value(s))
+                    outcome = float(self.value(s, robot))
                 else:
                     outcome, plan = self._rollout(ex, s, robot, moves, rng, d0)
                     if plan is not None:
@@ -144,7 +150,11 @@ class MCTS:
                 break
             if kids[0].finished is not None:
                 return 1.0, ((*moves, kids[0].move), kids[0].finished)
-            c = kids[int(rng.integers(len(kids)))]
+            if self.rollout_policy and self.prior is not None:
+                w = np.maximum(np.asarray(self.prior(s, kids), dtype=np.float64), 0.0)
+                c = kids[int(rng.choice(len(kids), p=w / w.sum()))] if w.sum() > 0 else kids[int(rng.integers(len(kids)))]
+            else:
+                c = kids[int(rng.integers(len(kids)))]
             s, robot, moves = c.structure, c.robot, (*moves, c.move)
             best = min(best, float(s.dstar.max()) if s.n_grounds > 1 else 0.0)
         return 0.5 * max(0.0, 1.0 - best / max(d0, 1e-9)), None

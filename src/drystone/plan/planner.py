@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from drystone.plan.mcts import MCTS
-from drystone.plan.search import BeamSearch, Heuristic, Mode, Plan, SearchStats
+from drystone.plan.search import BeamSearch, Heuristic, Mode, Move, Plan, SearchStats
 from drystone.sim.episode import EpisodeRecorder, EpisodeSpec
 from drystone.sim.physics import StaticsSolver
 from drystone.sim.shapes import Shape
@@ -114,18 +114,24 @@ def plan_episode(start: Structure, found: Plan, shapes: Sequence[Shape], **meta:
     return rec.spec(**meta)
 
 
+def move_action(action_set: Any, structure: Structure, move: Move) -> int:
+    """The flat action of :class:`drystone.envs.ActionSet` ``action_set`` that makes ``move`` in
+    ``structure`` (the state before the move, holds included)."""
+    from drystone.envs.actions import Decoded
+
+    u = action_set.support_type(structure, move.support)
+    d = Decoded(move.robot, False, move.support, u, move.shape, move.support_side, move.new_side, move.k)
+    return int(action_set.encode(structure, d))
+
+
 def plan_actions(found: Plan, env: Any) -> list[int]:
     """The plan as flat actions of a :class:`drystone.envs.AssemblyEnv` that was just reset on the
     plan's task (the env's block types must be the plan's shapes)."""
-    from drystone.envs.actions import Decoded
-
     aset = env.action_set
     s = env.state.structure
     out = []
     for m in found.moves:
-        u = aset.support_type(s, m.support)
-        d = Decoded(m.robot, False, m.support, u, m.shape, m.support_side, m.new_side, m.k)
-        out.append(aset.encode(s, d))
+        out.append(move_action(aset, s, m))
         released = s.release(m.robot) if s.holds[m.robot] >= 0 else s
         s = released.place(aset.block_shapes[m.shape], m.offset, held_by=m.robot).structure
     return out

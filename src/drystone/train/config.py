@@ -56,6 +56,13 @@ class TrainConfig:
             deterministic, so 1 is enough).
         log_every: write the mean update metrics every this many updates.
         checkpoint_every: write a checkpoint every this many episodes (and at the end).
+        demos: planner demonstrations before training (issue 6, centralized grid learners only):
+            ``"none"``, ``"buffer"`` (the planner's transitions seed the replay buffer), ``"bc"``
+            (behaviour cloning of the actor on them) or ``"both"``.
+        demo_gaps: gaps ``(lo, hi)`` to plan demonstrations for (default: the task's gap range).
+        demo_budget: planner seconds per gap and seed (a gap without a plan in time is skipped).
+        demo_seeds: planner seeds per gap (each seed one demonstration episode).
+        bc_updates: behaviour-cloning gradient steps (``demos`` ``"bc"``/``"both"``).
         seed: seed of everything (network initialisation, episodes, actions, sampling).
         threads: torch intra-op threads.
         device: ``"auto"`` (CUDA when available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``
@@ -85,6 +92,11 @@ class TrainConfig:
     eval_greedy_episodes: int = 1
     log_every: int = 100
     checkpoint_every: int = 500
+    demos: Literal["none", "buffer", "bc", "both"] = "none"
+    demo_gaps: tuple[int, int] | None = None
+    demo_budget: float = 10.0
+    demo_seeds: int = 1
+    bc_updates: int = 500
     seed: int = 0
     threads: int = 2
     device: str = "auto"
@@ -98,7 +110,7 @@ class TrainConfig:
             raise ConfigError(f"unknown setup {self.setup!r}; known: {', '.join(SETUPS)}")
         for name, options in (("encoder", ("od", "oi", "graph")), ("algo", ("sac", "a2c")),
                               ("training", ("central", "decentral")), ("reward_sharing", ("shared", "individual")),
-                              ("shared_aggregation", ("mean", "sum"))):
+                              ("shared_aggregation", ("mean", "sum")), ("demos", ("none", "buffer", "bc", "both"))):
             if getattr(self, name) not in options:
                 raise ConfigError(f"{name} must be one of {', '.join(options)}; got {getattr(self, name)!r}")
         if self.encoder == "graph" and self.algo != "sac":
@@ -114,8 +126,16 @@ class TrainConfig:
             raise ConfigError(f"device must be auto, cpu, cuda or cuda:N, got {self.device!r}")
         if self.updates_per_step < 0:
             raise ConfigError(f"updates_per_step must be >= 0, got {self.updates_per_step}")
-        if self.gaps is not None and (len(self.gaps) != 2 or not 1 <= self.gaps[0] <= self.gaps[1]):
-            raise ConfigError(f"gaps must be lo,hi with 1 <= lo <= hi, got {self.gaps}")
+        for name in ("gaps", "demo_gaps"):
+            g = getattr(self, name)
+            if g is not None and (len(g) != 2 or not 1 <= g[0] <= g[1]):
+                raise ConfigError(f"{name} must be lo,hi with 1 <= lo <= hi, got {g}")
+        if self.demos != "none":
+            if self.training != "central" or self.encoder == "graph":
+                raise ConfigError("demos need a centralized learner with a grid encoder (training=central, "
+                                  "encoder=od or oi)")
+            if self.demo_budget <= 0 or self.demo_seeds < 1 or self.bc_updates < 0:
+                raise ConfigError("demo_budget must be > 0, demo_seeds >= 1 and bc_updates >= 0")
 
     def torch_device(self) -> str:
         """The device to train on (``"auto"`` resolved)."""
@@ -140,8 +160,9 @@ class TrainConfig:
         d = dict(d)
         net = _build(NetworkConfig, d.pop("net", {}), "net.")
         learner = _build(LearnerConfig, d.pop("learner", {}), "learner.")
-        if d.get("gaps") is not None:
-            d["gaps"] = tuple(d["gaps"])
+        for name in ("gaps", "demo_gaps"):
+            if d.get(name) is not None:
+                d[name] = tuple(d[name])
         cfg: TrainConfig = _build(cls, d, "")
         return replace(cfg, net=net, learner=learner)
 

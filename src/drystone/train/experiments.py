@@ -36,16 +36,28 @@ class Trial:
         preset: a preset name (:data:`drystone.train.presets.PRESETS`).
         seed: the run's seed (``seed=N`` override).
         overrides: further ``key=value`` overrides, applied after the seed.
+        tag: a variant's name (e.g. ``"demos"``): the run goes to ``PRESET+TAG/seedN`` so that
+            variants of one preset do not share a directory.
     """
 
     preset: str
     seed: int
     overrides: tuple[str, ...] = ()
+    tag: str = ""
+
+    def __post_init__(self) -> None:
+        if self.tag and not re.fullmatch(r"[A-Za-z0-9_.=-]+", self.tag):
+            raise ValueError(f"tag {self.tag!r}: use letters, digits and _ . = - only")
+
+    @property
+    def label(self) -> str:
+        """``PRESET`` or ``PRESET+TAG``: the trial's row in the tables."""
+        return f"{self.preset}+{self.tag}" if self.tag else self.preset
 
     @property
     def name(self) -> str:
-        """``PRESET/seedN``: the trial's directory below the grid's root."""
-        return f"{self.preset}/seed{self.seed}"
+        """``LABEL/seedN``: the trial's directory below the grid's root."""
+        return f"{self.label}/seed{self.seed}"
 
     def all_overrides(self) -> tuple[str, ...]:
         """The seed override followed by :attr:`overrides`."""
@@ -71,7 +83,7 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
-def grid(presets: Sequence[str], seeds: Sequence[int], overrides: Sequence[str] = ()) -> list[Trial]:
+def grid(presets: Sequence[str], seeds: Sequence[int], overrides: Sequence[str] = (), tag: str = "") -> list[Trial]:
     """Every (preset, seed) trial, seed-major (all presets of seed 0 first), so that a grid cut short
     still has every preset.
 
@@ -82,7 +94,7 @@ def grid(presets: Sequence[str], seeds: Sequence[int], overrides: Sequence[str] 
 
     for p in presets:
         get_preset(p).with_overrides(overrides)
-    return [Trial(p, s, tuple(overrides)) for s in seeds for p in presets]
+    return [Trial(p, s, tuple(overrides), tag) for s in seeds for p in presets]
 
 
 @dataclass(frozen=True)
@@ -112,7 +124,7 @@ class TrialOutcome:
 def run_trial(trial: Trial, root: Path | str, tensorboard: bool = True,
               callback: Callable[[Any], None] | None = None,
               should_stop: Callable[[], bool] | None = None) -> TrialOutcome:
-    """Train ``trial`` in ``root/PRESET/seedN``, resuming from its checkpoint when there is one.
+    """Train ``trial`` in ``root/LABEL/seedN`` (:attr:`Trial.name`), resuming from its checkpoint when there is one.
 
     Args:
         trial: what to train.
@@ -133,7 +145,7 @@ def run_trial(trial: Trial, root: Path | str, tensorboard: bool = True,
     from drystone.train.loop import CHECKPOINT_NAME, Trainer
     from drystone.train.presets import get_preset
 
-    out = Path(root) / trial.preset / f"seed{trial.seed}"
+    out = Path(root) / trial.label / f"seed{trial.seed}"
     status_path = out / STATUS_NAME
     if status_path.exists():
         saved = json.loads(status_path.read_text(encoding="utf-8"))
@@ -159,7 +171,7 @@ def run_trial(trial: Trial, root: Path | str, tensorboard: bool = True,
     finally:
         trainer.close()
     final = {policy: {str(g): float(r) for g, r in rates.items()} for policy, rates in result.last_eval.items()}
-    record = {"preset": trial.preset, "seed": trial.seed, "overrides": list(trial.all_overrides()),
+    record = {"preset": trial.preset, "label": trial.label, "seed": trial.seed, "overrides": list(trial.all_overrides()),
               "status": result.status, "episodes": result.episodes, "env_steps": result.env_steps,
               "updates": result.updates, "wall_s": round(result.wall_s, 2), "final": final}
     _write_json_atomic(status_path, record)
@@ -185,6 +197,7 @@ class RunSummary:
 
     Attributes:
         preset: the preset of ``config.json``.
+        label: the name of the run's parent directory (``PRESET`` or ``PRESET+TAG``).
         seed: its seed.
         out_dir: the run directory.
         finished: ``status.json`` says the run finished (else it is partial or still running).
@@ -195,6 +208,7 @@ class RunSummary:
     """
 
     preset: str
+    label: str
     seed: int
     out_dir: Path
     finished: bool
@@ -232,36 +246,37 @@ def read_run(out_dir: Path | str) -> RunSummary | None:
         finished = json.loads((out / STATUS_NAME).read_text(encoding="utf-8")).get("status") == "finished"
     except (FileNotFoundError, json.JSONDecodeError):
         pass
-    return RunSummary(str(cfg.get("preset", out.parent.name)), int(cfg.get("seed", 0)), out, finished, last,
+    return RunSummary(str(cfg.get("preset", out.parent.name)), out.parent.name, int(cfg.get("seed", 0)), out, finished, last,
                       int(final[0]["env_steps"]), wall, by_policy["greedy"], by_policy["stochastic"])
 
 
 def collect(root: Path | str) -> list[RunSummary]:
     """Every evaluated run below ``root`` (any depth), sorted by preset and seed."""
     runs = [read_run(p.parent) for p in Path(root).rglob("config.json")]
-    return sorted((r for r in runs if r is not None), key=lambda r: (r.preset, r.seed))
+    return sorted((r for r in runs if r is not None), key=lambda r: (r.label, r.seed))
 
 
 def _mean_spread(values: list[float]) -> tuple[float, float, float]:
     return sum(values) / len(values), min(values), max(values)
 
 
-def bucket_table(runs: Iterable[RunSummary], policy: str = "greedy", presets: Sequence[str] | None = None) -> str:
-    """A Markdown table: per preset, the mean (min–max over seeds) final success rate per gap bucket.
+def bucket_table(runs: Iterable[RunSummary], policy: str = "greedy", labels: Sequence[str] | None = None) -> str:
+    """A Markdown table: per run label (preset or preset+tag), the mean (min–max over seeds) final
+    success rate per gap bucket.
 
     Args:
         runs: summaries from :func:`collect`.
         policy: ``"greedy"`` or ``"stochastic"``.
-        presets: rows in this order (default: every preset present, sorted).
+        labels: rows in this order (default: every label present, sorted).
 
     Buckets the preset's task does not have are shown as "—".
     """
     runs = list(runs)
-    order = list(presets) if presets is not None else sorted({r.preset for r in runs})
-    head = "| preset | seeds | env steps | train time (min) | " + " | ".join(f"gaps {b}" for b in BUCKETS) + " |"
+    order = list(labels) if labels is not None else sorted({r.label for r in runs})
+    head = "| run | seeds | env steps | train time (min) | " + " | ".join(f"gaps {b}" for b in BUCKETS) + " |"
     lines = [head, "|---|---:|---:|---:|" + "---:|" * len(BUCKETS)]
-    for preset in order:
-        mine = [r for r in runs if r.preset == preset]
+    for label in order:
+        mine = [r for r in runs if r.label == label]
         if not mine:
             continue
         cells = []
@@ -274,7 +289,7 @@ def bucket_table(runs: Iterable[RunSummary], policy: str = "greedy", presets: Se
             cells.append(f"{100 * m:.0f} %" + (f" ({100 * lo:.0f}–{100 * hi:.0f})" if len(vals) > 1 else ""))
         steps = _mean_spread([float(r.env_steps) for r in mine])[0]
         wall = _mean_spread([r.wall_s / 60.0 for r in mine])[0]
-        lines.append(f"| {preset} | {len(mine)} | {steps:,.0f} | {wall:.1f} | " + " | ".join(cells) + " |")
+        lines.append(f"| {label} | {len(mine)} | {steps:,.0f} | {wall:.1f} | " + " | ".join(cells) + " |")
     return "\n".join(lines).replace(",", " ")
 
 

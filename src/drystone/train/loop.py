@@ -41,7 +41,7 @@ from drystone.agents.replay import GraphReplayBuffer, GridReplayBuffer, ReplayBu
 from drystone.envs.central import AssemblyEnv
 from drystone.envs.parallel import AssemblyParallelEnv
 from drystone.train.config import ConfigError, TrainConfig
-from drystone.train.environments import Observation, Observer, eval_gaps, make_env
+from drystone.train.environments import Observation, Observer, env_config, eval_gaps, make_env
 from drystone.train.records import RunRecorder
 
 CHECKPOINT_FORMAT = "drystone.checkpoint/1"
@@ -252,11 +252,55 @@ class Trainer:
         self.recorder = RunRecorder(self.out_dir, tensorboard=tensorboard, purge_step=purge)
         if resume is not None:
             self._load(resume)
-        elif existing:
-            self.recorder.truncate({})
+        else:
+            if existing:
+                self.recorder.truncate({})
+            if cfg.demos != "none":
+                self._use_demonstrations()
         (self.out_dir / "config.json").write_text(json.dumps(cfg.to_dict(), indent=2) + "\n")
 
     # ------------------------------------------------------------------ construction
+    def _use_demonstrations(self) -> None:
+        """Plan demonstrations and put them in the replay buffer and/or clone them (``cfg.demos``);
+        one row per gap and seed in ``demos.csv``, the cloning's outcome in ``pretrain.csv``."""
+        from drystone.agents.bc import behaviour_clone
+        from drystone.agents.codecs import GridCodec, GridObservation
+        from drystone.plan.demos import demonstrations
+
+        cfg = self.cfg
+        if cfg.demo_gaps is not None:
+            lo, hi = cfg.demo_gaps
+        elif self.gaps:
+            lo, hi = min(self.gaps), max(self.gaps)
+        else:
+            raise ConfigError("demos need a layout with gaps (or demo_gaps=lo,hi)")
+        ec = env_config(cfg)
+        pairs: list[tuple[GridObservation, int]] = []
+        t0 = time.perf_counter()
+        for s in range(cfg.demo_seeds):
+            for gap in range(lo, hi + 1):
+                n = 0
+                for t in demonstrations(ec, [gap], budget=cfg.demo_budget, seed=s):
+                    o, o2 = GridObservation(t.obs, t.mask), GridObservation(t.next_obs, t.next_mask)
+                    a = GridCodec.position(t.mask, t.action)
+                    pairs.append((o, a))
+                    if cfg.demos in ("buffer", "both"):
+                        self._store(0, o, a, t.reward, o2, t.done)
+                    n += 1
+                self.recorder.row("demos.csv", {"seed": s, "gap": gap, "transitions": n, "planned": n > 0,
+                                                "wall_s": round(time.perf_counter() - t0, 3)})
+        if not pairs:
+            raise ConfigError(f"the planner found no demonstration for gaps {lo}-{hi} within "
+                              f"demo_budget={cfg.demo_budget:g} s; raise demo_budget or set demos=none")
+        if cfg.demos in ("bc", "both") and cfg.bc_updates > 0:
+            rng = np.random.default_rng([cfg.seed, 0xBC])
+            st = behaviour_clone(self.agents[0].learner, self.observer.codec, pairs,  # type: ignore[arg-type]
+                                 cfg.bc_updates, cfg.learner.batch_size, rng, cfg.learner.max_grad_norm)
+            self.recorder.row("pretrain.csv", {"demonstrations": len(pairs), "updates": st.updates,
+                                               "first_loss": st.first_loss, "last_loss": st.last_loss,
+                                               "accuracy": st.accuracy,
+                                               "wall_s": round(time.perf_counter() - t0, 3)})
+
     def _learner(self) -> Any:
         learner = build_learner(self.cfg.algo, self.observer.codec, self.cfg.net, self.cfg.learner)
         return learner.to(self.cfg.torch_device())
@@ -396,6 +440,8 @@ class Trainer:
         if self.last_eval_episode == self.episode or not self.gaps:
             return False
         every = self.cfg.eval_every
+        if self.episode == 0 and self.cfg.demos in ("bc", "both"):
+            return True  # the cloned policy before any reinforcement learning
         return (every > 0 and self.episode > 0 and self.episode % every == 0) or (self.finished() and self.episode > 0)
 
     def _evaluate(self) -> bool:
