@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -41,7 +42,7 @@ class BCStats:
     accuracy: float
 
 
-def behaviour_clone(learner: torch.nn.Module, codec: GridCodec, demos: Sequence[tuple[GridObservation, int]],
+def behaviour_clone(learner: Any, codec: GridCodec, demos: Sequence[tuple[GridObservation, int]],
                     updates: int, batch_size: int, rng: np.random.Generator,
                     max_grad_norm: float | None = None) -> BCStats:
     """Fit ``learner.actor`` to ``demos`` with :func:`bc_loss`.
@@ -62,7 +63,8 @@ def behaviour_clone(learner: torch.nn.Module, codec: GridCodec, demos: Sequence[
     """
     if not demos:
         raise ValueError("behaviour cloning needs at least one demonstration")
-    actor, opt = learner.actor, learner.opt_actor  # type: ignore[union-attr]
+    actor: torch.nn.Module = learner.actor
+    opt: torch.optim.Optimizer = learner.opt_actor
     device = module_device(actor)
     first = last = float("nan")
     b = min(batch_size, len(demos))
@@ -82,8 +84,8 @@ def behaviour_clone(learner: torch.nn.Module, codec: GridCodec, demos: Sequence[
     with torch.no_grad(), evaluating(actor):
         for start in range(0, len(demos), 256):
             chunk = demos[start:start + 256]
-            batch: Observations = codec.collate([d[0] for d in chunk]).to(device)
-            mode = MaskedCategorical(actor(batch), batch.mask).mode().cpu()
+            whole: Observations = codec.collate([d[0] for d in chunk]).to(device)
+            mode = MaskedCategorical(actor(whole), whole.mask).mode().cpu()
             correct += int((mode == torch.as_tensor([d[1] for d in chunk])).sum())
     return BCStats(updates, first, last, correct / len(demos))
 

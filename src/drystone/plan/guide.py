@@ -98,6 +98,7 @@ class PolicyGuide:
             return hit
         import torch
 
+        from drystone.agents.codecs import GraphArrays
         from drystone.agents.common import evaluating, module_device
 
         p = self.policy
@@ -123,10 +124,11 @@ class PolicyGuide:
             else:
                 v = float(learner.value(batch).reshape(-1)[0])
         n = int(valid.sum())
-        if batch.actions is not None:  # grids: entries are the legal base actions in increasing order
+        if isinstance(obs, GraphArrays):  # graphs: entries are the action nodes
+            actions = np.asarray(obs.action_index[:n])
+        else:  # grids: entries are the legal base actions in increasing order
+            assert batch.actions is not None
             actions = batch.actions[0, :n].cpu().numpy()
-        else:  # graphs: entries are the action nodes
-            actions = np.asarray(obs.action_index[:n])  # type: ignore[union-attr]
         value = float(np.clip((v - self.v_low) / (self.v_high - self.v_low), 0.0, 1.0))
         out = (actions.astype(np.int64), probs[:n].numpy().astype(np.float64), value)
         self._cache[key] = out
@@ -145,7 +147,8 @@ class PolicyGuide:
         p = np.array([lookup.get(move_action(aset, structure, c.move), 0.0) for c in children])
         k = len(children)
         p = p / p.sum() if p.sum() > 0 else np.full(k, 1.0 / k)
-        return ((1.0 - self.floor) * k * p + self.floor).tolist()
+        weights: list[float] = ((1.0 - self.floor) * k * p + self.floor).tolist()
+        return weights
 
     def value(self, structure: Structure, robot: int) -> float:
         """The critic's value of the node, in ``[0, 1]``."""
