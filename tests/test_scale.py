@@ -106,6 +106,8 @@ def test_two_trial_sweep_tabulates_both_trials_and_a_rerun_skips_them(swept, cap
     assert "| quick-sac | 2 |" in md  # the bucket tables: one row over both seeds
     assert "| quick-sac/seed0 | finished |" in md and "| quick-sac/seed1 | finished |" in md
     assert (root.parent / "tune").is_dir()  # Tune's records went where they were told
+    assert (root / "figures" / "success.png").stat().st_size > 0  # the bars and curves of results.md
+    assert "](figures/curves-success.png)" in md
     capsys.readouterr()
     assert main(argv) == 0  # rerun: nothing left to train
     assert capsys.readouterr().out.count(": skipped") == 2

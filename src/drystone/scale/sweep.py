@@ -287,6 +287,9 @@ def write_summary(root: Path, reports: Sequence[TrialReport]) -> SweepResult:
         err = (r.error or "").replace("|", "\\|")
         lines.append(f"| {r.trial.name} | {r.status} | {r.episodes} | {r.env_steps} | {r.wall_s:.1f} | {err} |")
     root.mkdir(parents=True, exist_ok=True)
+    figures = _figures(root, {r.trial.label for r in reports})
+    if figures:
+        lines += ["", "## Figures", "", *(f"![{p.stem}]({p.relative_to(root)})" for p in figures)]
     md = write_atomic(root / SUMMARY_NAME, "\n".join(lines) + "\n")
     data = {
         "root": str(root),
@@ -299,6 +302,22 @@ def write_summary(root: Path, reports: Sequence[TrialReport]) -> SweepResult:
     }
     js = write_atomic(root / SUMMARY_JSON, json.dumps(data, indent=1) + "\n")
     return SweepResult(root, tuple(reports), tuple(mine), md, js)
+
+
+def _figures(root: Path, labels: set[str]) -> list[Path]:
+    """The success bars, training curves and learner metrics of the sweep's runs (``root/figures``);
+    a run that cannot be drawn is logged and left out, never fatal to the summary."""
+    from drystone.train.report import condense, draw
+
+    try:
+        data = condense(root)
+        data["runs"] = [r for r in data["runs"] if r["label"] in labels]
+        if not data["runs"]:
+            return []
+        return draw(data, root / "figures")
+    except Exception as exc:  # noqa: BLE001 - the tables must still be written
+        log.warning("sweep figures not drawn: %s: %s", type(exc).__name__, exc)
+        return []
 
 
 __all__ = ["ERROR_NAME", "SUMMARY_JSON", "SUMMARY_NAME", "SweepResult", "TrialReport", "sweep", "sweep_report",

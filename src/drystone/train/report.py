@@ -1,0 +1,228 @@
+"""Condensed learning results: every run below a root in one JSON-able dict, tables and figures.
+
+:func:`condense` reads the run directories (``config.json``, ``eval.csv``, ``episodes.csv``,
+``train.csv``, ``pretrain.csv``) into a dict of final per-gap evaluations and down-sampled curves (a
+few hundred kB for dozens of runs); :func:`table` and :func:`draw` work from that dict only, so the
+figures of ``docs/results.md`` can be redrawn without the runs (``docs/figures/make_learning_figures.py``)
+and ``drystone sweep`` draws the same ones for its own root.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+from pathlib import Path
+from typing import Any
+
+CURVE_POINTS = 120
+METRICS = ("reward", "v_target", "v_target_no_entropy", "policy_entropy", "alpha", "q_0", "value")
+
+
+def _downsample(xs: list[float], ys: list[float], n: int = CURVE_POINTS) -> tuple[list[float], list[float]]:
+    if len(xs) <= n:
+        return xs, ys
+    step = len(xs) / n
+    idx = sorted({min(len(xs) - 1, int(i * step)) for i in range(n)} | {len(xs) - 1})
+    return [xs[i] for i in idx], [ys[i] for i in idx]
+
+
+def condense(root: Path) -> dict[str, Any]:
+    """Every run below ``root``: final per-gap success (greedy and stochastic), curves, metrics."""
+    from drystone.train.experiments import collect
+    from drystone.train.records import read_csv
+
+    runs = []
+    for r in collect(root):
+        eps = read_csv(r.out_dir / "episodes.csv")
+        steps = [float(e["env_steps"]) for e in eps]
+        gaps = sorted(int(k.removeprefix("success_ema_gap")) for k in (eps[0] if eps else {})
+                      if k.startswith("success_ema_gap"))
+        curves = {}
+        for g in gaps:
+            xs, ys = _downsample(steps, [float(e[f"success_ema_gap{g}"]) for e in eps])
+            curves[str(g)] = [xs, ys]
+        metrics = {}
+        try:
+            train = read_csv(r.out_dir / "train.csv")
+        except FileNotFoundError:
+            train = []
+        for m in METRICS:
+            rows = [t for t in train if t.get(m) not in (None, "")]
+            if rows:
+                xs, ys = _downsample([float(t["env_steps"]) for t in rows], [float(t[m]) for t in rows])
+                metrics[m] = [xs, ys]
+        evals = read_csv(r.out_dir / "eval.csv")
+        last = max(int(e["episode"]) for e in evals)
+        final: dict[str, dict[str, list[float]]] = {}
+        for e in evals:
+            if int(e["episode"]) == last and e["gaps"].isdigit():
+                final.setdefault(e["policy"], {})[e["gaps"]] = [float(e["success_rate"]), int(e["episodes"])]
+        pre = {}
+        if (r.out_dir / "pretrain.csv").exists():
+            pre = read_csv(r.out_dir / "pretrain.csv")[0]
+        first: dict[str, dict[str, list[float]]] = {}
+        for e in evals:  # the cloned policy, before reinforcement learning (demos=bc/both)
+            if e["episode"] == "0" and e["gaps"].isdigit():
+                first.setdefault(e["policy"], {})[e["gaps"]] = [float(e["success_rate"]), int(e["episodes"])]
+        cfg = json.loads((r.out_dir / "config.json").read_text())
+        runs.append({"label": r.label, "preset": r.preset, "seed": r.seed, "finished": r.finished,
+                     "episodes": r.episodes, "env_steps": r.env_steps, "wall_s": r.wall_s,
+                     "setup": cfg["setup"], "algo": cfg["algo"], "encoder": cfg["encoder"],
+                     "training": cfg["training"], "final": final, "before_rl": first,
+                     "pretrain": pre, "curves": curves, "metrics": metrics})
+    return {"machine": f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}",
+            "runs": runs}
+
+
+def counts(runs: list[dict[str, Any]], policy: str, key: str = "final") -> dict[int, tuple[int, int]]:
+    """Gap → (successes, episodes) summed over runs (success rate × episodes per run)."""
+    out: dict[int, list[int]] = {}
+    for r in runs:
+        for g, (rate, n) in r[key].get(policy, {}).items():
+            c = out.setdefault(int(g), [0, 0])
+            c[0] += round(rate * n)
+            c[1] += int(n)
+    return {g: (a, b) for g, (a, b) in out.items()}
+
+
+BUCKETS = ((1, 4), (5, 7), (8, 10), (11, 19))
+
+
+def table(runs: list[dict[str, Any]], labels: list[str], key: str = "final") -> str:
+    """Markdown: per label, greedy and stochastic success per bucket (mean over seeds, min–max)."""
+    head = ("| run | seeds | env steps | train min | greedy " + " | greedy ".join(f"{a}–{b}" for a, b in BUCKETS)
+            + " | stoch. " + " | stoch. ".join(f"{a}–{b}" for a, b in BUCKETS) + " |")
+    lines = [head, "|---|---:|---:|---:|" + "---:|" * (2 * len(BUCKETS))]
+    for label in labels:
+        mine = [r for r in runs if r["label"] == label]
+        if not mine:
+            continue
+        cells = []
+        for policy in ("greedy", "stochastic"):
+            for lo, hi in BUCKETS:
+                per_seed = []
+                for r in mine:
+                    vals = [rate for g, (rate, _) in r[key].get(policy, {}).items() if lo <= int(g) <= hi]
+                    if vals:
+                        per_seed.append(sum(vals) / len(vals))
+                if not per_seed:
+                    cells.append("—")
+                else:
+                    m = 100 * sum(per_seed) / len(per_seed)
+                    spread = f" ({100 * min(per_seed):.0f}–{100 * max(per_seed):.0f})" if len(per_seed) > 1 else ""
+                    cells.append(f"{m:.0f} %{spread}")
+        steps = sum(r["env_steps"] for r in mine) / len(mine)
+        wall = sum(r["wall_s"] for r in mine) / len(mine) / 60
+        lines.append(f"| {label} | {len(mine)} | {steps:.0f} | {wall:.1f} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def bucket_curves(run: dict[str, Any], lo: int, hi: int) -> tuple[list[float], list[float]] | None:
+    """Mean training-success EMA of the gaps in ``[lo, hi]`` against environment steps."""
+    members = [v for g, v in run["curves"].items() if lo <= int(g) <= hi]
+    if not members:
+        return None
+    xs = members[0][0]
+    ys = [sum(m[1][i] for m in members) / len(members) for i in range(len(xs))]
+    return xs, ys
+
+
+def thesis_groups(data: dict[str, Any]) -> dict[str, tuple[str, list[str]]]:
+    """The figures of docs/results.md: file name → (title, run labels)."""
+    demo = sorted({r["label"] for r in data["runs"] if r["label"].startswith("exp5.3-sac-cpu+")})
+    return {
+        "learning-exp51": ("exp 5.1 (20×15, μ 0.5, gaps 1–10): encoders, final greedy policy",
+                           ["exp5.1-od-cpu", "exp5.1-oi-cpu", "exp5.1-gnn-cpu"]),
+        "learning-exp52": ("exp 5.2 (15×15, hexagons, any support, gaps 1–7): final greedy policy",
+                           ["exp5.2-central-cpu", "exp5.2-decentral-cpu"]),
+        "learning-exp53": ("exp 5.3 (30×20, μ 0.7, gaps 1–19): final greedy policy",
+                           ["exp5.3-sac-cpu", "exp5.3-a2c-cpu"]),
+        "learning-demos": ("exp 5.3 SAC with planner demonstrations: final greedy policy",
+                           ["exp5.3-sac-cpu", *demo]),
+    }
+
+
+def draw(data: dict[str, Any], out: Path, groups: dict[str, tuple[str, list[str]]] | None = None,
+         metrics_of: str | None = "learning-exp53") -> list[Path]:
+    """Draw the figures of ``data`` (:func:`condense`) into ``out``; returns their paths.
+
+    Args:
+        groups: figure name → (title, run labels); for each, ``NAME.png`` (stacked bars of the final
+            greedy success per gap bucket, thesis Fig. 25/31) and ``curves-NAME.png`` (training
+            success per bucket against environment steps, mean and min–max over seeds, Fig. 38).
+            Default: one group ``success`` of every label.
+        metrics_of: the group whose learner metrics (batch reward, V′ with and without entropy,
+            entropy, α; Fig. 36–37) go into ``metrics-NAME.png`` (``None``: none).
+    """
+    from drystone.render.plots import plot_metric_curves, plot_success_by_gap
+
+    runs = data["runs"]
+    made: list[Path] = []
+    out.mkdir(parents=True, exist_ok=True)
+    if groups is None:
+        groups = {"success": ("final greedy policy", sorted({r["label"] for r in runs}))}
+        if metrics_of not in groups:
+            metrics_of = "success"
+
+    def short(label: str) -> str:
+        return label.removeprefix("exp5.1-").removeprefix("exp5.2-").removeprefix("exp5.3-").replace("-cpu", "")
+
+    for name, (title, labels) in groups.items():
+        results = {short(lb): counts([r for r in runs if r["label"] == lb], "greedy") for lb in labels
+                   if any(r["label"] == lb for r in runs)}
+        if results:
+            made.append(plot_success_by_gap(results, out / f"{name}.png", title=title, size=(1000, 420)))
+    # thesis Fig. 38 / 25-style curves: training success per bucket against steps
+    for name, (_, labels) in groups.items():
+        panels: dict[str, dict[str, list[Any]]] = {}
+        for lo, hi in BUCKETS:
+            per: dict[str, list[Any]] = {}
+            for lb in labels:
+                cs = [c for r in runs if r["label"] == lb if (c := bucket_curves(r, lo, hi)) is not None]
+                if cs:
+                    per[short(lb)] = cs
+            if per:
+                panels[f"training success, gaps {lo}–{hi}"] = per
+        if panels:
+            made.append(plot_metric_curves(panels, out / f"curves-{name}.png", ylabel="success (EMA)",
+                                           ylim=(0, 1), size=(300 * len(panels) + 100, 320)))
+    if metrics_of is None or metrics_of not in groups:
+        return made
+    # thesis Fig. 36–37: value and entropy metrics of exp 5.3
+    panels = {}
+    for metric, title in (("reward", "mean batch reward"), ("v_target", "V′ (with entropy bonus)"),
+                          ("v_target_no_entropy", "V′ without entropy"), ("policy_entropy", "policy entropy"),
+                          ("alpha", "α")):
+        per = {}
+        for lb in groups[metrics_of][1]:
+            cs = [tuple(r["metrics"][metric]) for r in runs if r["label"] == lb and metric in r["metrics"]]
+            if cs:
+                per[short(lb)] = cs
+        if per:
+            panels[title] = per
+    if panels:
+        made.append(plot_metric_curves(panels, out / f"metrics-{metrics_of}.png",
+                                       size=(260 * len(panels) + 100, 300)))
+    return made
+
+
+
+
+def write_tables(data: dict[str, Any], path: Path) -> Path:
+    """A Markdown file with :func:`table` of every run (and of the cloned policies before RL)."""
+    labels = sorted({r["label"] for r in data["runs"]})
+    text = ["<!-- written by drystone.train.report; do not edit -->",
+            f"Machine: {data['machine']}.", "", ("Final evaluation (greedy: 1 episode per gap; stochastic: "
+            "the behaviour policy), mean over seeds (min–max):"), "", table(data["runs"], labels)]
+    cloned = [r for r in data["runs"] if r["before_rl"]]
+    if cloned:
+        text += ["", "The cloned policies before any reinforcement learning (episode 0):", "",
+                 table(cloned, sorted({r["label"] for r in cloned}), key="before_rl")]
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("\n".join(text) + "\n", encoding="utf-8")
+    tmp.replace(path)
+    return path
+
+
+__all__ = ["bucket_curves", "condense", "counts", "draw", "table", "thesis_groups", "write_tables"]
