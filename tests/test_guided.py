@@ -45,7 +45,6 @@ def test_behaviour_cloning_fits_the_demonstrated_actions(tmp_path):
     cfg = tiny()
     trainer = Trainer(cfg, tmp_path, tensorboard=False)
     from drystone.plan.demos import demonstrations
-
     from drystone.train.environments import env_config
 
     pairs = [(GridObservation(t.obs, t.mask), GridCodec.position(t.mask, t.action))
@@ -161,6 +160,22 @@ def test_guided_mcts_plans_replay_to_success(cloned_checkpoint, kw):
         *_, info = env.step(a)
     assert info["event"] == "success"
     assert guide.prior_calls > 0
+
+
+def test_plan_cli_with_a_guide(cloned_checkpoint, tmp_path, capsys):
+    from drystone.cli import main
+    from drystone.sim.episode import load_episode, replay
+
+    out = tmp_path / "guided.json"
+    assert main(["plan", "--gap", "2", "--setup", "quick", "--budget", "20", "--guide", str(cloned_checkpoint),
+                 "--guide-value", "-o", str(out)]) == 0
+    assert replay(load_episode(out)).outcome.value == "success"
+    capsys.readouterr()
+    assert main(["plan", "--gap", "2", "--setup", "exp5.1", "--guide", str(cloned_checkpoint), "-o", str(out)]) == 2
+    assert "was trained on setup quick" in capsys.readouterr().err
+    assert main(["plan", "--gap", "2", "--setup", "quick", "--guide-value", "-o", str(out)]) == 2
+    assert main(["plan", "--gap", "2", "--setup", "quick", "--guide", str(tmp_path / "none.pt"), "-o", str(out)]) == 2
+    assert "--guide" in capsys.readouterr().err
 
 
 def test_guide_rejects_a_decentralized_policy(tmp_path):

@@ -16,6 +16,10 @@ its range.  --mode last places every block against the last one (the thesis's ma
 any against any ground or block.  Exit status 0 when a plan was found and replays to a success, 1 when
 none was found within the budget (the reason is printed), 2 for bad arguments.
 
+--guide CHECKPOINT plans with MCTS guided by a trained learner (drystone train, centralized, same
+setup and mode): the policy weights the exploration of each node's children and drives the rollouts;
+--guide-value replaces the rollouts by the critic's value (AlphaZero-style, docs/algorithms.md).
+
 Many gaps at once: --gaps LIST (N, LO-HI or a comma-separated mix) plans each gap with --budget seconds
 and writes OUT/gapN.json for every plan found (-o is then a folder); --ray plans one gap per Ray task
 (a local Ray with all cores, or a cluster with --address; pip install 'drystone[ray]').  The plans are
@@ -23,6 +27,7 @@ the same with and without --ray (the search is deterministic for a seed while it
 budget).  Exit status 0 when every gap has a plan, 1 when some has none.
 
   drystone plan --gap 10 -o out/bridge.json
+  drystone plan --gap 8 --guide runs/exp5.3-sac-cpu-seed0/checkpoint.pt -o out/guided.json
   drystone plan --gaps 1-19 -o out/plans --ray --budget 120
 """
 
@@ -37,6 +42,8 @@ def _cmd_plan_gaps(args: argparse.Namespace) -> int:
 
     if args.gif or args.html:
         return fail("--gif and --html go with --gap (one plan); with --gaps render OUT/gapN.json afterwards")
+    if args.guide is not None or args.guide_value:
+        return fail("--guide goes with --gap (one plan)")
     try:
         gaps = parse_seeds(args.gaps)
     except ValueError:
@@ -93,9 +100,34 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             print(f"drystone plan: {opt} needs a file name ending in {suffix}, got {path}", file=sys.stderr)
             return 2
     task = make(args.gap)
+    hooks: dict[str, object] = {}
+    algorithm = args.algorithm
+    if args.guide is not None:
+        try:
+            from drystone.plan.guide import PolicyGuide
+
+            guide = PolicyGuide.from_checkpoint(args.guide, task=task)
+        except ImportError as exc:
+            print(f"drystone plan: --guide needs torch ({exc.name} is missing): pip install 'drystone[graph]'",
+                  file=sys.stderr)
+            return 2
+        except (OSError, ValueError) as exc:
+            print(f"drystone plan: --guide {args.guide}: {exc}", file=sys.stderr)
+            return 2
+        if guide.policy.cfg.setup != args.setup or guide.policy.env.config.mode != args.mode:
+            print(f"drystone plan: --guide {args.guide} was trained on setup {guide.policy.cfg.setup} "
+                  f"({guide.policy.env.config.mode} support), not {args.setup} ({args.mode})", file=sys.stderr)
+            return 2
+        hooks = {"prior": guide.prior, "rollout_policy": True}
+        if args.guide_value:
+            hooks["value"] = guide.value
+        algorithm = "mcts"
+    elif args.guide_value:
+        print("drystone plan: --guide-value goes with --guide CHECKPOINT", file=sys.stderr)
+        return 2
     result = plan(
         task.structure, cfg.block_shapes, mode=args.mode, start_ground=task.start_ground, budget=args.budget,
-        seed=args.seed, algorithm=args.algorithm, max_blocks=cfg.max_blocks,
+        seed=args.seed, algorithm=algorithm, max_blocks=cfg.max_blocks, **hooks,  # type: ignore[arg-type]
     )
     if result.plan is None:
         best = min(a.best_dstar for a in result.attempts) if result.attempts else float("nan")
@@ -156,6 +188,11 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:  # type: ignor
     p.add_argument("--ray", action="store_true", help="with --gaps: one Ray task per gap")
     p.add_argument("--address", metavar="ADDR", help="with --ray: a Ray cluster's address (e.g. auto)")
     p.add_argument("--ray-temp", metavar="DIR", help="with --ray: Ray's temporary folder for a local Ray (short)")
+    p.add_argument("--guide", type=Path, metavar="CHECKPOINT",
+                   help="MCTS guided by a trained centralized learner of the same setup: its policy as "
+                        "prior and in the rollouts (needs torch)")
+    p.add_argument("--guide-value", action="store_true",
+                   help="with --guide: the learner's critic evaluates new leaves instead of rollouts")
     p.add_argument("--gif", type=Path, help="also write an animated GIF")
     p.add_argument("--html", type=Path, help="also write a self-contained HTML animation")
     p.set_defaults(func=_cmd_plan)

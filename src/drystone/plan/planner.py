@@ -8,12 +8,12 @@ MCTS, each with the time that is left; the first plan wins.  Everything is deter
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
 from drystone.plan.mcts import MCTS
-from drystone.plan.search import BeamSearch, Heuristic, Mode, Move, Plan, SearchStats
+from drystone.plan.search import BeamSearch, Child, Heuristic, Mode, Move, Plan, SearchStats
 from drystone.sim.episode import EpisodeRecorder, EpisodeSpec
 from drystone.sim.physics import StaticsSolver
 from drystone.sim.shapes import Shape
@@ -67,6 +67,10 @@ def plan(
     seed: int = 0,
     algorithm: Algorithm = "portfolio",
     max_blocks: int = 30,
+    *,
+    prior: Callable[[Structure, list[Child]], Sequence[float]] | None = None,
+    value: Callable[[Structure, int], float] | None = None,
+    rollout_policy: bool = False,
 ) -> PlanResult:
     """Find a construction from ``start`` (grounds only) within ``budget`` seconds.
 
@@ -79,6 +83,8 @@ def plan(
         seed: seed of every attempt.
         algorithm: ``"portfolio"`` (default), ``"beam"`` (the first portfolio entry only) or ``"mcts"``.
         max_blocks: most blocks a plan may use.
+        prior, value, rollout_policy: the MCTS's policy hooks (:class:`~drystone.plan.MCTS`; e.g. a
+            :class:`~drystone.plan.guide.PolicyGuide`), used by its attempt.
     """
     t0 = time.perf_counter()
     solver = StaticsSolver()
@@ -97,7 +103,8 @@ def plan(
     if algorithm in ("portfolio", "mcts"):
         left = budget - (time.perf_counter() - t0)
         if left > 0:
-            mcts = MCTS(shapes, mode, PORTFOLIO[0][0], start_ground, max_blocks=max_blocks, seed=seed)
+            mcts = MCTS(shapes, mode, PORTFOLIO[0][0], start_ground, max_blocks=max_blocks, seed=seed,
+                        prior=prior, value=value, rollout_policy=rollout_policy)
             result = mcts.search(start, time_budget=left, solver=solver)
             if isinstance(result, Plan):
                 attempts.append(result.stats)
