@@ -244,3 +244,18 @@ def test_guided_state_observation_uses_the_robot_to_act():
     st = env.state
     other = BuildState(st.structure, st.task, 1, st.steps)
     assert env.observe(other)["action_mask"].sum() > 0
+
+
+def test_bc_regulariser_logs_and_resumes_like_an_uninterrupted_run(tmp_path):
+    extra = ("demos=bc", "bc_updates=20", "bc_weight=0.5", "total_steps=40", "eval_every=0", "checkpoint_every=1")
+    straight = run_trial(Trial("quick-sac", 0, (*TINY, *extra)), tmp_path / "a")
+    stops = iter([False, False, False, False, True])
+    cut = run_trial(Trial("quick-sac", 0, (*TINY, *extra)), tmp_path / "b", should_stop=lambda: next(stops, False))
+    assert cut.status == "interrupted"
+    again = run_trial(Trial("quick-sac", 0, (*TINY, *extra)), tmp_path / "b")
+    assert again.status == "finished"
+    a = read_csv(straight.out_dir / "train.csv")
+    b = read_csv(again.out_dir / "train.csv")
+    assert a and "bc_loss" in a[0] and a == b
+    with pytest.raises(ConfigError, match="bc_weight needs demonstrations"):
+        tiny("bc_weight=1")

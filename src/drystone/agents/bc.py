@@ -90,4 +90,23 @@ def behaviour_clone(learner: Any, codec: GridCodec, demos: Sequence[tuple[GridOb
     return BCStats(updates, first, last, correct / len(demos))
 
 
-__all__ = ["BCStats", "bc_loss", "behaviour_clone"]
+def bc_step(learner: Any, codec: GridCodec, demos: Sequence[tuple[GridObservation, int]], batch_size: int,
+            rng: np.random.Generator, weight: float, max_grad_norm: float | None = None) -> float:
+    """One gradient step of ``weight · bc_loss`` on a mini-batch of ``demos`` (the actor's optimiser):
+    the regulariser that keeps a cloned actor near the demonstrations while reinforcement learning
+    goes on.  Returns the (unweighted) loss."""
+    actor: torch.nn.Module = learner.actor
+    opt: torch.optim.Optimizer = learner.opt_actor
+    device = module_device(actor)
+    idx = rng.choice(len(demos), size=min(batch_size, len(demos)), replace=False)
+    batch = codec.collate([demos[j][0] for j in idx]).to(device)
+    target = torch.as_tensor([demos[j][1] for j in idx], dtype=torch.long, device=device)
+    loss = bc_loss(MaskedCategorical(actor(batch), batch.mask), target)
+    opt.zero_grad(set_to_none=True)
+    (weight * loss).backward()  # type: ignore[no-untyped-call]
+    clip_and_norm(actor, max_grad_norm)
+    opt.step()
+    return float(loss.detach())
+
+
+__all__ = ["BCStats", "bc_loss", "bc_step", "behaviour_clone"]

@@ -63,6 +63,9 @@ class TrainConfig:
         demo_budget: planner seconds per gap and seed (a gap without a plan in time is skipped).
         demo_seeds: planner seeds per gap (each seed one demonstration episode).
         bc_updates: behaviour-cloning gradient steps (``demos`` ``"bc"``/``"both"``).
+        bc_weight: after every reinforcement-learning update, one more actor step on
+            ``bc_weight · (cross-entropy on a mini-batch of demonstrations)`` (0: none; needs demos):
+            keeps a cloned actor near the plans while SAC's critics are still untrained.
         seed: seed of everything (network initialisation, episodes, actions, sampling).
         threads: torch intra-op threads.
         device: ``"auto"`` (CUDA when available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``
@@ -97,6 +100,7 @@ class TrainConfig:
     demo_budget: float = 10.0
     demo_seeds: int = 1
     bc_updates: int = 500
+    bc_weight: float = 0.0
     seed: int = 0
     threads: int = 2
     device: str = "auto"
@@ -134,8 +138,10 @@ class TrainConfig:
             if self.training != "central" or self.encoder == "graph":
                 raise ConfigError("demos need a centralized learner with a grid encoder (training=central, "
                                   "encoder=od or oi)")
-            if self.demo_budget <= 0 or self.demo_seeds < 1 or self.bc_updates < 0:
-                raise ConfigError("demo_budget must be > 0, demo_seeds >= 1 and bc_updates >= 0")
+            if self.demo_budget <= 0 or self.demo_seeds < 1 or self.bc_updates < 0 or self.bc_weight < 0:
+                raise ConfigError("demo_budget must be > 0, demo_seeds >= 1, bc_updates >= 0 and bc_weight >= 0")
+        elif self.bc_weight != 0:
+            raise ConfigError("bc_weight needs demonstrations (demos=buffer, bc or both)")
 
     def torch_device(self) -> str:
         """The device to train on (``"auto"`` resolved)."""

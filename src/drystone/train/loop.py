@@ -35,7 +35,7 @@ import numpy as np
 import torch
 
 from drystone.agents import build_learner
-from drystone.agents.codecs import GraphCodec
+from drystone.agents.codecs import GraphCodec, GridCodec
 from drystone.agents.common import ActMode, Learner
 from drystone.agents.replay import GraphReplayBuffer, GridReplayBuffer, ReplayBuffer
 from drystone.envs.central import AssemblyEnv
@@ -245,6 +245,8 @@ class Trainer:
         self.last_eval_episode = -1
         self.last_eval: dict[str, dict[int, float]] = {}
         self.ema = {g: 0.0 for g in self.gaps}
+        self.demos: list[tuple[Any, int]] = []  # kept for the bc_weight regulariser
+        self.bc_rng = np.random.default_rng([cfg.seed, 0xBC, 1])
         self.wall_offset = 0.0
         self._stop = False
         self._t0 = time.perf_counter()
@@ -289,6 +291,8 @@ class Trainer:
                     n += 1
                 self.recorder.row("demos.csv", {"seed": s, "gap": gap, "transitions": n, "planned": n > 0,
                                                 "wall_s": round(time.perf_counter() - t0, 3)})
+        if cfg.bc_weight > 0:
+            self.demos = pairs
         if not pairs:
             raise ConfigError(f"the planner found no demonstration for gaps {lo}-{hi} within "
                               f"demo_budget={cfg.demo_budget:g} s; raise demo_budget or set demos=none")
@@ -405,6 +409,12 @@ class Trainer:
             while ag.credit >= 1.0:
                 ag.credit -= 1.0
                 metrics = ag.learner.update(ag.buffer.sample(cfg.learner.batch_size))
+                if self.demos and cfg.bc_weight > 0:
+                    from drystone.agents.bc import bc_step
+
+                    metrics["bc_loss"] = bc_step(ag.learner, self.observer.codec, self.demos,  # type: ignore[arg-type]
+                                                 cfg.learner.batch_size, self.bc_rng, cfg.bc_weight,
+                                                 cfg.learner.max_grad_norm)
                 ag.updates += 1
                 for k, v in metrics.items():
                     ag.sums[k] = ag.sums.get(k, 0.0) + v
@@ -490,10 +500,12 @@ class Trainer:
                 "python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state(),
                 "episodes": self.rng.bit_generator.state, "act": self.act_gen.get_state(),
                 "env": env_rng.bit_generator.state if env_rng is not None else None,
+                "bc": self.bc_rng.bit_generator.state,
             },
             "agents": [{"learner": a.learner.state_dict(), "buffer": a.buffer.state_dict(), "updates": a.updates,
                         "credit": a.credit, "sums": dict(a.sums), "count": a.count} for a in self.agents],
             "ema": dict(self.ema),
+            "demos": self._demos_state(),
             "last_eval": self.last_eval,
             "records": self.recorder.offsets(),
         }
@@ -524,8 +536,33 @@ class Trainer:
             ag.updates, ag.credit = int(st["updates"]), float(st["credit"])
             ag.sums, ag.count = dict(st["sums"]), int(st["count"])
         self.ema = {int(g): float(v) for g, v in payload["ema"].items()}
+        if rng.get("bc") is not None:
+            self.bc_rng.bit_generator.state = rng["bc"]
+        self._load_demos(payload.get("demos"))
         self.last_eval = payload.get("last_eval", {})
         self.recorder.truncate(payload["records"])
+
+    def _demos_state(self) -> dict[str, np.ndarray] | None:
+        """The kept demonstrations, compact (grids as stored integers, masks bit-packed)."""
+        if not self.demos:
+            return None
+        codec = self.observer.codec
+        assert isinstance(codec, GridCodec)
+        return {"x": np.stack([codec.compress(o.x) for o, _ in self.demos]),
+                "mask": np.stack([codec.pack_mask(o.mask) for o, _ in self.demos]),
+                "action": np.array([a for _, a in self.demos], dtype=np.int64)}
+
+    def _load_demos(self, state: dict[str, np.ndarray] | None) -> None:
+        self.demos = []
+        if not state:
+            return
+        from drystone.agents.codecs import GridObservation
+
+        codec = self.observer.codec
+        assert isinstance(codec, GridCodec)
+        grids = codec.decompress(state["x"]).numpy()
+        masks = codec.unpack_masks(state["mask"]).astype(np.int8)
+        self.demos = [(GridObservation(grids[i], masks[i]), int(state["action"][i])) for i in range(len(grids))]
 
     def save(self, path: Path | None = None) -> Path:
         """Write the checkpoint atomically (temporary file, then ``os.replace``); returns its path."""
