@@ -27,13 +27,20 @@ def _downsample(xs: list[float], ys: list[float], n: int = CURVE_POINTS) -> tupl
     return [xs[i] for i in idx], [ys[i] for i in idx]
 
 
-def condense(root: Path) -> dict[str, Any]:
-    """Every run below ``root``: final per-gap success (greedy and stochastic), curves, metrics."""
+def condense(root: Path, finished_only: bool = True) -> dict[str, Any]:
+    """Every run below ``root``: final per-gap success (greedy and stochastic), curves, metrics.
+
+    Args:
+        finished_only: leave out runs whose ``status.json`` does not say ``finished`` (still running,
+            interrupted or failed), so that every row of a table has spent its whole budget.
+    """
     from drystone.train.experiments import collect
     from drystone.train.records import read_csv
 
     runs = []
     for r in collect(root):
+        if finished_only and not r.finished:
+            continue
         eps = read_csv(r.out_dir / "episodes.csv")
         steps = [float(e["env_steps"]) for e in eps]
         gaps = sorted(int(k.removeprefix("success_ema_gap")) for k in (eps[0] if eps else {})
