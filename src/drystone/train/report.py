@@ -72,12 +72,15 @@ def condense(root: Path, finished_only: bool = True) -> dict[str, Any]:
         for e in evals:  # the cloned policy, before reinforcement learning (demos=bc/both)
             if e["episode"] == "0" and e["gaps"].isdigit():
                 first.setdefault(e["policy"], {})[e["gaps"]] = [float(e["success_rate"]), int(e["episodes"])]
+        planned: list[int] = []
+        if (r.out_dir / "demos.csv").exists():
+            planned = sorted({int(d["gap"]) for d in read_csv(r.out_dir / "demos.csv") if d["planned"] == "True"})
         cfg = json.loads((r.out_dir / "config.json").read_text())
         runs.append({"label": r.label, "preset": r.preset, "seed": r.seed, "finished": r.finished,
                      "episodes": r.episodes, "env_steps": r.env_steps, "wall_s": r.wall_s,
                      "setup": cfg["setup"], "algo": cfg["algo"], "encoder": cfg["encoder"],
                      "training": cfg["training"], "final": final, "before_rl": first,
-                     "pretrain": pre, "curves": curves, "metrics": metrics})
+                     "pretrain": pre, "demo_gaps": planned, "curves": curves, "metrics": metrics})
     return {"machine": f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}",
             "runs": runs}
 
@@ -216,6 +219,17 @@ def draw(data: dict[str, Any], out: Path, groups: dict[str, tuple[str, list[str]
 
 
 
+def _ranges(gaps: list[int]) -> str:
+    """``[1, 2, 3, 7]`` → ``"1–3, 7"``."""
+    spans: list[tuple[int, int]] = []
+    for g in gaps:
+        if spans and spans[-1][1] == g - 1:
+            spans[-1] = (spans[-1][0], g)
+        else:
+            spans.append((g, g))
+    return ", ".join(f"{a}" if a == b else f"{a}–{b}" for a, b in spans)
+
+
 def write_tables(data: dict[str, Any], path: Path) -> Path:
     """A Markdown file with :func:`table` of every run (and of the cloned policies before RL)."""
     labels = sorted({r["label"] for r in data["runs"]})
@@ -226,6 +240,15 @@ def write_tables(data: dict[str, Any], path: Path) -> Path:
     if cloned:
         text += ["", "The cloned policies before any reinforcement learning (episode 0):", "",
                  table(cloned, sorted({r["label"] for r in cloned}), key="before_rl")]
+    demo = [r for r in data["runs"] if r.get("demo_gaps")]
+    if demo:
+        text += ["", "Demonstrations (the planner's gaps within `demo_budget`; cloning's accuracy on them):", "",
+                 "| run | seed | gaps planned | transitions | cloning accuracy |", "|---|---:|---|---:|---:|"]
+        for r in sorted(demo, key=lambda r: (r["label"], r["seed"])):
+            gaps = _ranges(r["demo_gaps"])
+            pre = r.get("pretrain") or {}
+            acc = f"{100 * float(pre['accuracy']):.0f} %" if pre.get("accuracy") else "—"
+            text.append(f"| {r['label']} | {r['seed']} | {gaps} | {pre.get('demonstrations', '—')} | {acc} |")
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text("\n".join(text) + "\n", encoding="utf-8")
     tmp.replace(path)
