@@ -33,14 +33,14 @@ def run(checkpoint: str, gap: int, budget: float, seed: int) -> list[dict]:
     cfg = env.config
     task = guide.task
     # the policy alone: its greedy episode in the environment
-    obs, _ = env.reset(options={"task": task})
+    env.reset(options={"task": task})
     t0 = time.perf_counter()
     done, info, steps = False, {"event": ""}, 0
     while not done:
         a = guide.greedy_action(env.state.structure, env.state.robot)
         if a is None:
             break
-        obs, _, term, trunc, info = env.step(a)
+        _, _, term, trunc, info = env.step(a)
         done, steps = term or trunc, steps + 1
     rows.append({"checkpoint": str(path.parent), "gap": gap, "variant": "policy alone",
                  "solved": info["event"] == "success", "blocks": steps, "iterations": "", "lp": "",
