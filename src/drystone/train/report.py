@@ -176,7 +176,7 @@ def draw(data: dict[str, Any], out: Path, groups: dict[str, tuple[str, list[str]
             metrics_of = "success"
 
     def short(label: str) -> str:
-        return label.removeprefix("exp5.1-").removeprefix("exp5.2-").removeprefix("exp5.3-").replace("-cpu", "")
+        return label.removeprefix("exp5.1-").removeprefix("exp5.2-").removeprefix("exp5.3-").replace("-cpu", "").replace("+demos-", "+")
 
     for name, (title, labels) in groups.items():
         results = {short(lb): counts([r for r in runs if r["label"] == lb], "greedy") for lb in labels
