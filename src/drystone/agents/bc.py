@@ -64,20 +64,10 @@ def behaviour_clone(learner: Any, codec: GridCodec, demos: Sequence[tuple[GridOb
     if not demos:
         raise ValueError("behaviour cloning needs at least one demonstration")
     actor: torch.nn.Module = learner.actor
-    opt: torch.optim.Optimizer = learner.opt_actor
     device = module_device(actor)
     first = last = float("nan")
-    b = min(batch_size, len(demos))
     for i in range(updates):
-        idx = rng.choice(len(demos), size=b, replace=False)
-        batch = codec.collate([demos[j][0] for j in idx]).to(device)
-        target = torch.as_tensor([demos[j][1] for j in idx], dtype=torch.long, device=device)
-        loss = bc_loss(MaskedCategorical(actor(batch), batch.mask), target)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()  # type: ignore[no-untyped-call]
-        clip_and_norm(actor, max_grad_norm)
-        opt.step()
-        last = float(loss.detach())
+        last = bc_step(learner, codec, demos, batch_size, rng, 1.0, max_grad_norm)
         if i == 0:
             first = last
     correct = 0
