@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from drystone.sim.episode import write_atomic
+from drystone.sim.atomic import write_atomic
 
 FORMATS = ("png", "svg")
 """File formats of a still picture."""

@@ -27,7 +27,8 @@ from PIL import Image
 from drystone.render import _figure
 from drystone.render.draw import Box, RenderOptions, caption_lines, draw_scene, view_box
 from drystone.render.scene import Scene, scene_of_frame
-from drystone.sim.episode import Replay, write_atomic
+from drystone.sim.atomic import write_atomic
+from drystone.sim.episode import Replay
 
 ANIMATION_FORMATS = ("gif", "html")
 """File formats of an animation."""

@@ -120,7 +120,7 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _write_json(path: Path, obj: Any) -> None:
-    from drystone.sim.episode import write_atomic
+    from drystone.sim.atomic import write_atomic
 
     path.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(path, json.dumps(obj, indent=1) + "\n")
@@ -270,7 +270,7 @@ def write_summary(root: Path, reports: Sequence[TrialReport]) -> SweepResult:
     The Markdown has the success tables per gap bucket (greedy, then stochastic: mean and min–max over
     the seeds of each preset's evaluated runs below ``root``) and a table of every trial's status.
     """
-    from drystone.sim.episode import write_atomic
+    from drystone.sim.atomic import write_atomic
 
     runs = collect(root)
     presets = list(dict.fromkeys(r.trial.preset for r in reports))

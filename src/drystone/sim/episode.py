@@ -59,14 +59,13 @@ from __future__ import annotations
 import enum
 import json
 import os
-import stat
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from drystone.sim import fileio
+from drystone.sim.atomic import write_atomic
 from drystone.sim.physics import FailurePoint, Physics, StaticsResult, StaticsSolver, Status
 from drystone.sim.shapes import BLOCK_NAMES, Shape
 from drystone.sim.structure import Element, PlacementError, PlacementStatus, Structure, default_solver
@@ -444,41 +443,6 @@ def dumps_episode(spec: EpisodeSpec) -> str:
         lines.append(f' "meta": {json.dumps(d["meta"])}')
     lines.append("}")
     return "\n".join(lines) + "\n"
-
-
-def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> Path:
-    """Write ``data`` to ``path`` atomically: a temporary file in the same folder, then ``os.replace``.
-
-    A reader never sees a half-written file, and an interrupted write leaves the old file in place.
-    The file keeps the permissions of the file it replaces (a new file: ``0o666`` less the umask, as
-    ``open`` would give it, not the ``0o600`` of a temporary file).
-
-    Raises:
-        OSError: the folder does not exist or is not writable.
-    """
-    target = Path(path)
-    folder = target.parent if str(target.parent) else Path(".")
-    try:
-        mode = stat.S_IMODE(os.stat(target).st_mode)
-    except FileNotFoundError:
-        mask = os.umask(0)
-        os.umask(mask)
-        mode = 0o666 & ~mask
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
-    try:
-        os.fchmod(fd, mode)
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data.encode("utf-8") if isinstance(data, str) else data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return target
 
 
 def write_episode(spec: EpisodeSpec, path: str | os.PathLike[str]) -> Path:

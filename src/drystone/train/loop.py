@@ -22,8 +22,8 @@ own generator only matters within an episode.
 
 from __future__ import annotations
 
+import io
 import json
-import os
 import random
 import time
 from collections.abc import Callable
@@ -40,6 +40,7 @@ from drystone.agents.common import ActMode, Learner
 from drystone.agents.replay import GraphReplayBuffer, GridReplayBuffer, ReplayBuffer
 from drystone.envs.central import AssemblyEnv
 from drystone.envs.parallel import AssemblyParallelEnv
+from drystone.sim.atomic import write_atomic
 from drystone.train.config import ConfigError, TrainConfig
 from drystone.train.environments import Observation, Observer, env_config, eval_gaps, make_env
 from drystone.train.records import RunRecorder
@@ -603,19 +604,12 @@ def load_policy(path: Path | str) -> Policy:
 
 
 def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
-    """``torch.save`` to a temporary file beside ``path``, ``fsync``, then ``os.replace``."""
+    """``torch.save`` of ``payload`` written atomically (:func:`drystone.sim.atomic.write_atomic`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            torch.save(payload, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    buf = io.BytesIO()
+    torch.save(payload, buf)
+    write_atomic(path, buf.getvalue())
 
 
 def load_checkpoint(path: Path | str) -> dict[str, Any]:
