@@ -21,14 +21,14 @@ VARIANTS = ("heuristic", "prior", "prior+rollouts", "prior+value")
 
 def run(checkpoint: str, gap: int, budget: float, seed: int) -> list[dict]:
     from drystone.plan import MCTS, Plan
-    from drystone.plan.guide import PolicyGuide
     from drystone.sim.physics import StaticsSolver
+    from drystone.train.guide import load_guide
 
     path = Path(checkpoint)
     if path.is_dir():
         path = path / "checkpoint.pt"
     rows = []
-    guide = PolicyGuide.from_checkpoint(path, gap=gap)
+    guide = load_guide(path, gap=gap)
     env = guide.policy.env
     cfg = env.config
     task = guide.task

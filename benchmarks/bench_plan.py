@@ -5,7 +5,11 @@ number of portfolio attempts, and — when no plan was found — why: the smalle
 reached and the largest robot force any viable state needed.  With ``--ablation`` the beam search alone
 (first portfolio heuristic) is rerun on a few gaps with each heuristic term switched off.
 
-Usage: python benchmarks/bench_plan.py [--budget 60] [--setups exp5.3,exp5.1] [--ablation] [--json out.json]
+``--algorithm NAME`` benchmarks another registered search (``drystone.plan.SEARCHES``; default the
+portfolio).
+
+Usage: python benchmarks/bench_plan.py [--budget 60] [--setups exp5.3,exp5.1] [--algorithm portfolio]
+       [--ablation] [--json out.json]
 """
 
 from __future__ import annotations
@@ -21,11 +25,11 @@ from drystone.plan import PORTFOLIO, BeamSearch, Plan, plan
 GAPS = {"exp5.3": range(1, 20), "exp5.1": range(1, 11)}
 
 
-def row(setup: str, gap: int, budget: float) -> dict[str, object]:
+def row(setup: str, gap: int, budget: float, algorithm: str = "portfolio") -> dict[str, object]:
     cfg = de.make_config(setup)
     task = cfg.layout.make(gap)
     r = plan(task.structure, cfg.block_shapes, start_ground=task.start_ground, budget=budget,
-             max_blocks=cfg.max_blocks)
+             algorithm=algorithm, max_blocks=cfg.max_blocks)
     return {
         "setup": setup, "gap": gap, "solved": r.plan is not None,
         "blocks": r.plan.n_blocks if r.plan else None, "nodes": r.nodes, "lp": r.lp_solves,
@@ -57,17 +61,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--budget", type=float, default=60.0)
     ap.add_argument("--setups", default="exp5.3,exp5.1")
+    ap.add_argument("--algorithm", default="portfolio", help="a registered search (default portfolio)")
     ap.add_argument("--ablation", action="store_true")
     ap.add_argument("--json")
     args = ap.parse_args()
-    print(f"# drystone bench_plan: last-block mode, budget {args.budget:.0f} s per gap, "
+    print(f"# drystone bench_plan: {args.algorithm}, last-block mode, budget {args.budget:.0f} s per gap, "
           f"{platform.machine()}, python {platform.python_version()}")
     print(f"{'setup':<7} {'gap':>3} {'solved':>6} {'blocks':>6} {'nodes':>6} {'LP':>7} {'time s':>7} {'tries':>5} "
           f"{'best d*':>7} {'max F':>7}")
     rows = []
     for setup in args.setups.split(","):
         for gap in GAPS[setup]:
-            r = row(setup, gap, args.budget)
+            r = row(setup, gap, args.budget, args.algorithm)
             rows.append(r)
             print(f"{setup:<7} {gap:>3} {r['solved']!s:>6} {r['blocks']!s:>6} {r['nodes']:>6} {r['lp']:>7} "
                   f"{r['seconds']:7.2f} {r['attempts']:>5} {r['best_dstar']:7.2f} {r['max_force']:7.1f}", flush=True)

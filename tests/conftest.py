@@ -48,3 +48,19 @@ def random_structure(rng: np.random.Generator, n_blocks: int, base: Structure,
 @pytest.fixture
 def hexagon():
     return catalogue("hexagon")
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):  # noqa: ANN001 - pytest's hook
+    """One clear line for the slow tier (the learning thresholds), whatever else the run printed."""
+    outcomes: dict[str, list[str]] = {}
+    for key in ("passed", "failed", "skipped", "error"):
+        for rep in terminalreporter.stats.get(key, []):
+            if getattr(rep, "when", "call") in ("call", "setup") and "slow" in getattr(rep, "keywords", {}):
+                outcomes.setdefault(key, []).append(rep.nodeid)
+    if not outcomes:
+        return
+    counts = ", ".join(f"{len(v)} {k}" for k, v in outcomes.items())
+    terminalreporter.write_sep("=", f"slow tier (learning thresholds): {counts}")
+    for key in ("failed", "error"):
+        for nodeid in outcomes.get(key, []):
+            terminalreporter.write_line(f"  {key.upper()}: {nodeid}")

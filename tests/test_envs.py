@@ -8,7 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import drystone.envs as de
-from drystone.envs.actions import Decoded
+from drystone.game.actions import Decoded
 from drystone.sim import PlacementStatus
 from drystone.tasks.layouts import KNOWN_RECIPES, FixedLayout, MultiGap, Obstacles, RandomGap, RandomTargets
 

@@ -9,12 +9,11 @@ from typing import Any
 
 import pytest
 
+from drystone.game import EpisodeOutcome, Outcome, replay
 from drystone.sim import (
     Action,
     EpisodeFileError,
-    EpisodeOutcome,
     EpisodeRecorder,
-    Outcome,
     Physics,
     StaticsSolver,
     Structure,
@@ -25,7 +24,6 @@ from drystone.sim import (
     load_episode,
     loads_episode,
     parse_episode,
-    replay,
     write_episode,
 )
 
@@ -220,9 +218,9 @@ def test_connected_but_not_standing_keeps_the_robots_holding() -> None:
 def test_replay_uses_one_lp_per_state() -> None:
     solver = StaticsSolver()
     replay(parse_episode(doc(arch_actions())), solver=solver)
-    # setup: no blocks, nothing to solve; steps 1 and 2: the new state; step 3: the release check, the
-    # new state and the all-release check of the connected structure
-    assert solver.solves == 5
+    # setup: no blocks, nothing to solve; steps 1 and 2: the new state; step 3: the release check and
+    # the all-release check of the connected structure (the held state before it is not a frame)
+    assert solver.solves == 4
 
 
 # --------------------------------------------------------------------------- validation

@@ -16,13 +16,14 @@ import drystone.envs as de
 from drystone.agents.bc import bc_loss, behaviour_clone
 from drystone.agents.codecs import GridCodec, GridObservation
 from drystone.agents.distributions import MaskedCategorical
-from drystone.envs.core import BuildState
+from drystone.game.state import BuildState
 from drystone.plan import MCTS, Plan, plan_actions
 from drystone.train.config import ConfigError
-from drystone.train.experiments import Trial, bucket_table, collect, curves, grid, parse_seeds, run_trial
-from drystone.train.loop import Trainer
+from drystone.train.experiments import Trial, collect, curves, grid, parse_seeds, run_trial
 from drystone.train.presets import get_preset
 from drystone.train.records import read_csv
+from drystone.train.tables import bucket_table
+from drystone.train.trainer import Trainer
 
 TINY = ["channels=4", "conv_layers=1", "fc_layers=1", "fc_width=8", "batch_size=8", "log_every=5",
         "eval_episodes=2", "threads=1"]
@@ -118,10 +119,10 @@ def test_env_observe_matches_the_environment(cloned_checkpoint):
 
 
 def test_guide_prior_and_value(cloned_checkpoint):
-    from drystone.plan.guide import PolicyGuide
     from drystone.plan.search import Expander
+    from drystone.train.guide import load_guide
 
-    guide = PolicyGuide.from_checkpoint(cloned_checkpoint, gap=2)
+    guide = load_guide(cloned_checkpoint, gap=2)
     task, shapes = guide.task, guide.policy.env.config.block_shapes
     ex = Expander(shapes, "last", start_ground=task.start_ground)
     kids = ex.children(task.structure, 0, 6)
@@ -142,9 +143,9 @@ def test_guide_prior_and_value(cloned_checkpoint):
 @pytest.mark.parametrize("kw", [{"prior": True}, {"prior": True, "rollout_policy": True},
                                 {"prior": True, "value": True}])
 def test_guided_mcts_plans_replay_to_success(cloned_checkpoint, kw):
-    from drystone.plan.guide import PolicyGuide
+    from drystone.train.guide import load_guide
 
-    guide = PolicyGuide.from_checkpoint(cloned_checkpoint, gap=2)
+    guide = load_guide(cloned_checkpoint, gap=2)
     cfg = guide.policy.env.config
     task = guide.task
     args = {"prior": guide.prior, "value": guide.value if kw.get("value") else None,
@@ -164,7 +165,8 @@ def test_guided_mcts_plans_replay_to_success(cloned_checkpoint, kw):
 
 def test_plan_cli_with_a_guide(cloned_checkpoint, tmp_path, capsys):
     from drystone.cli import main
-    from drystone.sim.episode import load_episode, replay
+    from drystone.game.replay import replay
+    from drystone.sim.episode_file import load_episode
 
     out = tmp_path / "guided.json"
     assert main(["plan", "--gap", "2", "--setup", "quick", "--budget", "20", "--guide", str(cloned_checkpoint),
@@ -179,14 +181,14 @@ def test_plan_cli_with_a_guide(cloned_checkpoint, tmp_path, capsys):
 
 
 def test_guide_rejects_a_decentralized_policy(tmp_path):
-    from drystone.plan.guide import PolicyGuide
+    from drystone.train.guide import load_guide
 
     t = Trainer(get_preset("quick-sac").with_overrides([*TINY, "training=decentral", "total_steps=1",
                                                         "eval_every=0"]), tmp_path / "d", tensorboard=False)
     t.run()
     t.close()
     with pytest.raises(ValueError, match="centralized policy"):
-        PolicyGuide.from_checkpoint(tmp_path / "d" / "checkpoint.pt", gap=1)
+        load_guide(tmp_path / "d" / "checkpoint.pt", gap=1)
 
 
 # ------------------------------------------------------------------ experiment grids

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import drystone.envs as de
+from drystone.game.replay import replay
 from drystone.plan import MCTS, BeamSearch, Expander, Plan, plan, plan_actions, plan_episode
 from drystone.sim import catalogue
-from drystone.sim.episode import replay
 
 
 def replay_in_env(setup: str, gap: int, found: Plan, mode: str = "last") -> dict:
@@ -18,7 +18,7 @@ def replay_in_env(setup: str, gap: int, found: Plan, mode: str = "last") -> dict
     actions = plan_actions(found, env)
     for t, a in enumerate(actions):
         assert env._mask[a] == 1, f"step {t}: the planned action is not in the mask"
-        _, reward, terminated, truncated, info = env.step(a)
+        _, _, terminated, truncated, info = env.step(a)
         assert not truncated
         assert terminated == (t == len(actions) - 1), f"step {t}: {info['event']}"
     return info
@@ -96,7 +96,7 @@ def test_unsolvable_budget_reports_stats():
 
 def test_plan_cli_writes_a_verified_episode(tmp_path, capsys):
     from drystone.cli import main
-    from drystone.sim.episode import load_episode
+    from drystone.sim.episode_file import load_episode
 
     out = tmp_path / "bridge.json"
     assert main(["plan", "--gap", "4", "--setup", "exp5.1", "-o", str(out), "--budget", "30"]) == 0
@@ -128,3 +128,65 @@ def test_demonstrations_are_environment_transitions():
     assert all(t.mask[t.action] == 1 for t in trans)
     assert sum(t.done for t in trans) == 2
     assert trans[0].obs.shape == (14, 21, 16)
+
+
+# ------------------------------------------------------------------ the search registry
+def test_a_registered_search_plans_through_plan():
+    from drystone.plan import SEARCHES, Heuristic, SearchProblem, register_search
+
+    made: list[SearchProblem] = []
+
+    def flat_beam(problem: SearchProblem) -> BeamSearch:
+        made.append(problem)
+        weights = Heuristic(dstar=1.0, force=0.5, sides=0.1, height=0.0)
+        return BeamSearch(problem.shapes, problem.mode, beam_width=8, children_per_node=4,
+                          max_blocks=problem.max_blocks, heuristic=weights, seed=problem.seed,
+                          start_ground=problem.start_ground)
+
+    register_search("test-flat-beam", flat_beam)
+    try:
+        with pytest.raises(ValueError, match="already registered"):
+            register_search("test-flat-beam", flat_beam)
+        cfg = de.make_config("exp5.1")
+        task = cfg.layout.make(2)
+        result = plan(task.structure, cfg.block_shapes, start_ground=task.start_ground, budget=30, seed=2,
+                      algorithm="test-flat-beam", max_blocks=cfg.max_blocks)
+        assert result.plan is not None and len(result.attempts) == 1
+        assert made[0].seed == 2 and made[0].start_ground == task.start_ground and made[0].max_blocks == 30
+        assert replay_in_env("exp5.1", 2, result.plan)["event"] == "success"
+    finally:
+        del SEARCHES["test-flat-beam"]
+
+
+def test_builtin_searches_are_registered_and_unknown_names_fail():
+    from drystone.plan import SEARCHES
+
+    assert list(SEARCHES)[:3] == ["portfolio", "beam", "mcts"]
+    cfg = de.make_config("quick")
+    task = cfg.layout.make(1)
+    with pytest.raises(ValueError, match="unknown search 'nope'; registered: portfolio, beam, mcts"):
+        plan(task.structure, cfg.block_shapes, start_ground=task.start_ground, budget=1, algorithm="nope")
+
+
+def test_plan_cli_rejects_an_unknown_search(tmp_path, capsys):
+    from drystone.cli import main
+
+    out = str(tmp_path / "x.json")
+    assert main(["plan", "--gap", "2", "--setup", "quick", "--algorithm", "nope", "-o", out]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown search" in err and "portfolio" in err
+
+
+def test_plan_gap_is_what_the_cli_plans():
+    from drystone.plan import plan_gap
+
+    r = plan_gap("quick", 2, budget=30)
+    assert r.found and r.episode is not None and r.best_dstar == 0.0
+    assert r.episode.meta["title"] == f"quick, gap 2: {r.n_blocks} blocks"
+    assert replay(r.episode).outcome.value == "success"
+    with pytest.raises(ValueError, match="gaps must be in 1..2"):
+        plan_gap("quick", 3)
+    with pytest.raises(ValueError, match="unknown search"):
+        plan_gap("quick", 1, algorithm="nope")
+    miss = plan_gap("exp5.3", 19, budget=0.05)
+    assert not miss.found and miss.episode is None and "closest approach" in miss.message

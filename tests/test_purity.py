@@ -1,4 +1,5 @@
-"""drystone.sim is pure: importing it pulls in no learning, environment or plotting library."""
+"""drystone.sim and the rules layer drystone.game are pure: importing them pulls in no learning, environment
+or plotting library."""
 
 import subprocess
 import sys
@@ -8,7 +9,7 @@ FORBIDDEN = ("torch", "gymnasium", "pettingzoo", "matplotlib", "torch_geometric"
 
 def test_sim_imports_no_heavy_libraries():
     code = (
-        "import sys, drystone.sim, drystone.cli\n"
+        "import sys, drystone.sim, drystone.game, drystone.cli\n"
         f"bad = [m for m in {FORBIDDEN!r} if m in sys.modules]\n"
         "print(','.join(bad))\n"
     )

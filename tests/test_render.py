@@ -17,6 +17,7 @@ import pytest
 from PIL import Image
 
 from drystone.cli import main
+from drystone.game import replay
 from drystone.render import (
     ROBOT_COLOURS,
     RenderOptions,
@@ -36,7 +37,7 @@ from drystone.render import (
     success_by_gap,
 )
 from drystone.render.draw import caption_lines
-from drystone.sim import Physics, Structure, build, catalogue, lattice, load_episode, loads_structure, replay
+from drystone.sim import Physics, Structure, build, catalogue, lattice, load_episode, loads_structure
 from drystone.sim.physics import StaticsSolver
 
 ROOT = Path(__file__).resolve().parents[1]

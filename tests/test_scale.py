@@ -63,6 +63,72 @@ def test_ray_commands_without_ray_say_how_to_install_it(tmp_path, capsys):
     assert "pip install 'drystone[ray]'" in capsys.readouterr().err
 
 
+def test_sweep_summary_without_ray_has_the_bucket_tables(tmp_path):
+    pytest.importorskip("torch")
+    from drystone.scale import sweep_report
+    from drystone.train.experiments import run_trial
+
+    trials = [Trial("quick-sac", s, (*TINY, "channels=4", "conv_layers=1", "fc_layers=1", "fc_width=8",
+                                     "batch_size=8", "total_steps=12")) for s in (0, 1)]
+    for t in trials:
+        run_trial(t, tmp_path, tensorboard=False)
+    result = sweep_report(trials, tmp_path, set_threads=False)
+    md = result.summary_md.read_text()
+    assert "| quick-sac | 2 |" in md and "greedy 1–4" in md and "stoch. 1–4" in md  # one row over both seeds
+    assert "| quick-sac/seed0 | finished |" in md
+
+
+class _FirstLegal:
+    """A stand-in for an RLlib module: logits that prefer the lowest legal action."""
+
+    def forward_inference(self, batch):
+        import torch
+
+        mask = batch["obs"]["action_mask"].float()
+        order = -torch.arange(mask.shape[1], dtype=torch.float32)
+        return {"logits": torch.where(mask > 0, order, torch.full_like(order, -1e9))}
+
+
+class _Algo:
+    def get_module(self, name=None):
+        return _FirstLegal()
+
+
+@pytest.mark.parametrize("multi_agent", [False, True])
+def test_rllib_evaluation_is_the_one_evaluation(monkeypatch, multi_agent):
+    """evaluate_algorithm runs the modules through drystone.train.evaluation.evaluate_policy (no Ray needed
+    with a stand-in module): the greedy numbers are those of a hand-written episode loop."""
+    pytest.importorskip("torch")
+    import types
+
+    from drystone.envs.central import AssemblyEnv
+    from drystone.envs.parallel import AssemblyParallelEnv
+    from drystone.envs.registration import make_config
+    from drystone.scale import rllib
+
+    monkeypatch.setattr(rllib, "Columns", types.SimpleNamespace(OBS="obs", ACTION_DIST_INPUTS="logits"),
+                        raising=False)
+    got = rllib.evaluate_algorithm(_Algo(), "quick", multi_agent=multi_agent, episodes=2, seed=1)
+    assert list(got) == ["greedy", "stochastic"] and list(got["greedy"]) == [1, 2]
+    assert all(0.0 <= r <= 1.0 for rates in got.values() for r in rates.values())
+    env = AssemblyParallelEnv(make_config("quick")) if multi_agent else AssemblyEnv(make_config("quick"))
+    for gap, rate in got["greedy"].items():
+        obs, info = env.reset(seed=0, options={"gap": gap})
+        while True:
+            if multi_agent:
+                obs, _, terms, truncs, infos = env.step(
+                    {a: int(obs[a]["action_mask"].argmax()) for a in env.possible_agents})
+                if any(terms.values()) or any(truncs.values()):
+                    success = infos[env.possible_agents[0]]["success"]
+                    break
+            else:
+                obs, _, term, trunc, info = env.step(int(obs["action_mask"].argmax()))
+                if term or trunc:
+                    success = info["success"]
+                    break
+        assert rate == float(success), gap
+
+
 def test_ray_temp_dir_too_long_is_a_clear_error(tmp_path):
     ray = pytest.importorskip("ray")
     from drystone.scale import ray_session

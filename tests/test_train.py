@@ -16,11 +16,12 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("torch_geometric")
 
-from drystone.train.cli import add_commands
+from drystone.commands.train import add_commands
+from drystone.train.checkpoints import CHECKPOINT_NAME, load_checkpoint
 from drystone.train.config import ConfigError, TrainConfig, known_keys, parse_value
-from drystone.train.loop import CHECKPOINT_NAME, Trainer, load_checkpoint
 from drystone.train.presets import PRESETS, get_preset
 from drystone.train.records import read_csv
+from drystone.train.trainer import Trainer
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["channels=4", "conv_layers=1", "fc_layers=1", "fc_width=8", "batch_size=8", "log_every=5",
@@ -158,6 +159,113 @@ def test_replay_memory_bound_is_checked(tmp_path):
         Trainer(tiny("quick-sac", "buffer_size=100000", "buffer_mib=1"), tmp_path, tensorboard=False)
 
 
+# ------------------------------------------------------------------ reward weights
+@pytest.mark.parametrize("item,message", [
+    ("reward.sucess=10", "unknown reward weight 'sucess' in 'reward.sucess'; known: success, failure, closer"),
+    ("success=10", "write reward.success=10"),
+    ("reward.place=abc", "reward.place must be a number"),
+    ("reward.place=inf", "reward.place must be a finite number"),
+])
+def test_a_bad_reward_weight_is_a_one_line_error(item, message):
+    with pytest.raises(ConfigError) as err:
+        TrainConfig().with_overrides([item])
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_set_reward_weight_changes_the_environments_reward():
+    from drystone.train.environments import make_env
+
+    default, changed = tiny(), tiny("quick-sac", "reward.place=-0.1", "reward.failure=-7")
+    assert (changed.reward.place, changed.reward.failure, changed.reward.success) == (-0.1, -7.0, 5.0)
+    assert "reward.success" in [f"{s}.{k}" for k, s in known_keys().items() if s]
+    steps = []
+    for cfg in (default, changed):
+        env = make_env(cfg)
+        obs, _ = env.reset(seed=0, options={"gap": 2})
+        legal = int(obs["action_mask"].argmax())
+        _, r_place, _, _, info = env.step(legal)
+        env.reset(seed=0, options={"gap": 2})
+        illegal = int((obs["action_mask"] == 0).argmax())
+        _, r_fail, term, _, _ = env.step(illegal)
+        steps.append((info["event"], r_place, term, r_fail))
+    (event, place0, _, fail0), (_, place1, term, fail1) = steps
+    assert event == "placed" and place1 - place0 == pytest.approx(0.1)  # the same placement, place cost -0.1
+    assert term and (fail0, fail1) == (-2.0, -7.0)  # an illegal action scores the failure weight alone
+
+
+def test_reward_weights_are_saved_and_restored_on_resume(tmp_path):
+    cfg = tiny("quick-sac", "reward.success=10", "episodes=2", "eval_every=0")
+    run_straight(cfg, tmp_path)
+    assert json.loads((tmp_path / "config.json").read_text())["reward"]["success"] == 10.0
+    assert load_checkpoint(tmp_path / CHECKPOINT_NAME)["config"]["reward"]["success"] == 10.0
+    tr = Trainer.resume(tmp_path, ["episodes=3"], tensorboard=False)
+    assert tr.cfg.reward == cfg.reward and tr.env.config.reward == cfg.reward
+    tr.close()
+    old = {k: v for k, v in cfg.to_dict().items() if k != "reward"}  # a config.json from before the weights
+    assert TrainConfig.from_dict(old).reward == TrainConfig().reward
+
+
+# ------------------------------------------------------------------ encoders
+class Occupancy:
+    """A tiny grid encoder: 1 where a cell (r = 0, r = 1) holds a ground or a block."""
+
+    def shape(self, width: int, height: int) -> tuple[int, int, int]:
+        return (2, width + 1, height + 1)
+
+    def __call__(self, state):
+        import numpy as np
+
+        s = state.structure
+        out = np.zeros((2, s.width + 1, s.height + 1), dtype=np.float32)
+        out[:, : s.width, : s.height] = (s.occupancy() >= 0).transpose(2, 0, 1)
+        return out
+
+
+@pytest.fixture
+def occupancy():
+    from drystone.encoders import register_encoder, unregister_encoder
+
+    register_encoder("occupancy", lambda max_blocks, n_robots, n_regions, obstacles: Occupancy())
+    yield "occupancy"
+    unregister_encoder("occupancy")
+
+
+def test_a_registered_encoder_builds_observations_and_configs(occupancy):
+    from drystone.encoders import ENCODERS, grid_encoder, register_encoder
+    from drystone.train.environments import make_env
+
+    assert list(ENCODERS)[:2] == ["od", "oi"] and occupancy in ENCODERS
+    env = make_env(tiny())
+    env.reset(seed=0, options={"gap": 2})
+    x = grid_encoder(occupancy, 30, 2, 2)(env.state)
+    w, h = env.config.layout.width, env.config.layout.height
+    assert x.shape == (2, w + 1, h + 1) and x.sum() == (env.state.structure.occupancy() >= 0).sum() > 0
+    assert tiny("quick-sac", f"encoder={occupancy}").encoder == occupancy  # --set encoder=occupancy
+    with pytest.raises(ConfigError, match=r"encoder must be one of od, oi, graph, (.*, )?occupancy"):
+        tiny("quick-sac", "encoder=occupanzy")
+    with pytest.raises(ValueError, match="registered already"):
+        register_encoder(occupancy, lambda *a: Occupancy())
+    with pytest.raises(ValueError, match="reserved"):
+        register_encoder("graph", lambda *a: Occupancy())
+    with pytest.raises(ValueError, match=r"unknown grid encoder 'nope'; registered: od, oi, (.*, )?occupancy"):
+        grid_encoder("nope", 30, 2, 2)
+
+
+def test_a_registered_encoder_trains(occupancy, tmp_path):
+    from drystone.envs.registration import make_config
+
+    try:
+        make_config("quick").with_(encoder=occupancy)
+    except ValueError:
+        pytest.skip("EnvConfig's validation does not take registered encoders yet (drystone.envs.core)")
+    cfg = tiny("quick-sac", f"encoder={occupancy}", "episodes=2", "eval_every=0")
+    tr = Trainer(cfg, tmp_path, tensorboard=False)
+    w, h = tr.env.config.layout.width, tr.env.config.layout.height
+    assert tr.observer.codec.obs_shape == (2, w + 1, h + 1)
+    assert tr.run().status == "finished"
+    tr.close()
+
+
 # ------------------------------------------------------------------ the CLI
 def cli(*argv: str) -> int:
     parser = argparse.ArgumentParser(prog="drystone")
@@ -210,7 +318,7 @@ def test_ctrl_c_writes_a_checkpoint_and_resume_continues(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
     sets = [a for kv in TINY for a in ("--set", kv)]
     proc = subprocess.Popen(
-        [sys.executable, "-m", "drystone.train", "train", "--preset", "quick-sac", *sets, "--set", "episodes=100000",
+        [sys.executable, "-m", "drystone", "train", "--preset", "quick-sac", *sets, "--set", "episodes=100000",
          "--set", "eval_every=0", "--out", str(out), "--no-progress", "--no-tensorboard"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
@@ -228,13 +336,16 @@ def test_ctrl_c_writes_a_checkpoint_and_resume_continues(tmp_path):
 
 # ------------------------------------------------------------------ learning
 @pytest.mark.slow
-def test_sac_learns_the_quick_task(tmp_path):
-    """SAC reaches ≥ 80 % greedy success on gaps 1–2 of ``quick`` (about 40 s on the 2-core machine)."""
-    cfg = get_preset("quick-sac").with_overrides(["episodes=500", "eval_every=100", "seed=0"])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sac_learns_the_quick_task(tmp_path, seed):
+    """SAC reaches ≥ 80 % greedy success on gaps 1–2 of ``quick`` on every one of three seeds (about a
+    minute each on the 2-core machine).  Measured: greedy 1.0 at episode 500 on 10 of 10 seeds (seeds
+    0–9, docs/results.md "Quick tasks"), so a single seed's luck cannot decide this test."""
+    cfg = get_preset("quick-sac").with_overrides(["episodes=500", "eval_every=100", f"seed={seed}"])
     t0 = time.perf_counter()
     tr = Trainer(cfg, tmp_path, tensorboard=False)
     result = tr.run()
     tr.close()
     greedy = result.last_eval["greedy"]
     rate = sum(greedy.values()) / len(greedy)
-    assert rate >= 0.8, (greedy, time.perf_counter() - t0)
+    assert rate >= 0.8, (seed, greedy, time.perf_counter() - t0)

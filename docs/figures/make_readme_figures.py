@@ -17,9 +17,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from drystone.envs import make_config
+from drystone.game import replay
 from drystone.plan import plan, plan_episode
 from drystone.render import RenderOptions, frame_picture, save_animation, structure_picture
-from drystone.sim import build, load_episode, loads_structure, replay
+from drystone.sim import build, load_episode, loads_structure
 
 ROOT = Path(__file__).resolve().parents[2]
 FIGURES = ROOT / "docs" / "figures"

@@ -15,7 +15,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from drystone.sim import EpisodeRecorder, Structure, catalogue, replay, write_episode
+from drystone.game import replay
+from drystone.sim import EpisodeRecorder, Structure, catalogue, write_episode
 
 HERE = Path(__file__).resolve().parent
 HEX, LINKH = catalogue("hexagon"), catalogue("linkh")

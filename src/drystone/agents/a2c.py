@@ -30,7 +30,15 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from drystone.agents.codecs import Observations
-from drystone.agents.common import ActMode, clip_and_norm, evaluating, frozen_copy, module_device, soft_update
+from drystone.agents.common import (
+    ActMode,
+    BlockedNAdam,
+    clip_and_norm,
+    evaluating,
+    frozen_copy,
+    module_device,
+    soft_update,
+)
 from drystone.agents.config import LearnerConfig
 from drystone.agents.distributions import MaskedCategorical, epsilon_greedy
 from drystone.agents.replay import TransitionBatch
@@ -87,9 +95,9 @@ class A2C(nn.Module):
         self.actor = actor
         self.value = value
         self.target = frozen_copy(value)
-        self.opt_actor = torch.optim.NAdam(actor.parameters(), lr=cfg.lr * cfg.policy_lr_ratio,
-                                           weight_decay=cfg.weight_decay, foreach=True)
-        self.opt_value = torch.optim.NAdam(value.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay, foreach=True)
+        self.opt_actor = BlockedNAdam(actor.parameters(), lr=cfg.lr * cfg.policy_lr_ratio,
+                                      weight_decay=cfg.weight_decay, foreach=True)
+        self.opt_value = BlockedNAdam(value.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay, foreach=True)
 
     @torch.no_grad()
     def act(self, obs: Observations, mode: ActMode, generator: torch.Generator | None = None) -> Tensor:
@@ -116,7 +124,8 @@ class A2C(nn.Module):
         losses = a2c_losses(v, y, dist, a, cfg.entropy_coef, cfg.policy_log_eps)
         self.opt_value.zero_grad(set_to_none=True)
         losses.value.backward()  # type: ignore[no-untyped-call]
-        clip_and_norm(self.value, cfg.critic_max_grad_norm)
+        if cfg.critic_max_grad_norm is not None:
+            clip_and_norm(self.value, cfg.critic_max_grad_norm)
         self.opt_value.step()
         self.opt_actor.zero_grad(set_to_none=True)
         losses.policy.backward()  # type: ignore[no-untyped-call]

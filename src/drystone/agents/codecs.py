@@ -36,7 +36,7 @@ from torch import Tensor
 
 from drystone.encoders.graph import EDGE_TYPES, NODE_TYPES
 from drystone.encoders.grid import OrderDependentGrid, OrderIndependentGrid
-from drystone.envs.actions import ActionSet
+from drystone.game.actions import ActionSet
 
 EdgeType = tuple[str, str, str]
 

@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from drystone.envs.actions import ActionSet
-from drystone.envs.core import BuildState
+from drystone.game.actions import ActionSet
+from drystone.game.state import BuildState
 from drystone.sim.physics import StaticsSolver
 
 NODE_TYPES = ("ground", "block", "robot", "side_sup", "new_block")
@@ -51,7 +51,7 @@ EDGE_TYPES = (
 
 @dataclass
 class GraphEncoder:
-    """Encode a :class:`~drystone.envs.core.BuildState` and its mask as a ``HeteroData`` graph.
+    """Encode a :class:`~drystone.game.state.BuildState` and its mask as a ``HeteroData`` graph.
 
     Args:
         action_set: the environment's action set (to decode the legal actions into nodes).

@@ -13,6 +13,9 @@ are absent, interface sides appear on both cells), "is last block" ×2 (the grou
 exists), "is ground" ×2, holder ×2, region ×2 (as OD).
 
 With ``obstacles=True`` both encoders append two channels (r = 0, 1) that are 1 on obstacle cells.
+
+Both are registered in :data:`drystone.encoders.registry.ENCODERS` as ``"od"`` and ``"oi"``;
+:func:`grid_encoder` builds any registered encoder by name.
 """
 
 from __future__ import annotations
@@ -22,11 +25,12 @@ from typing import Protocol
 
 import numpy as np
 
+from drystone.encoders.registry import GridEncoderLike, build_encoder, register_encoder
 from drystone.sim.structure import Structure
 
 
 class EncoderInput(Protocol):
-    """What the encoders read from a state (``drystone.envs.core.BuildState`` is one)."""
+    """What the encoders read from a state (``drystone.game.state.BuildState`` is one)."""
 
     @property
     def structure(self) -> Structure: ...
@@ -121,13 +125,31 @@ class OrderIndependentGrid:
         return out
 
 
-def grid_encoder(name: str, max_blocks: int, n_robots: int, n_regions: int, obstacles: bool = False) -> OrderDependentGrid | OrderIndependentGrid:
-    """The grid encoder called ``"od"`` or ``"oi"``."""
-    if name == "od":
-        return OrderDependentGrid(max_blocks, n_robots, n_regions, obstacles)
-    if name == "oi":
-        return OrderIndependentGrid(n_robots, n_regions, obstacles)
-    raise ValueError(f"unknown grid encoder {name!r}; use 'od' or 'oi'")
+def grid_encoder(name: str, max_blocks: int, n_robots: int, n_regions: int, obstacles: bool = False) -> GridEncoderLike:
+    """The grid encoder registered as ``name`` (``"od"``, ``"oi"`` or one added with
+    :func:`~drystone.encoders.registry.register_encoder`) for a game with these sizes.
 
+    Args:
+        max_blocks: the step limit (blocks; blocks × robots in the decentralized game).
+        n_robots: robots.
+        n_regions: ground regions of the layout.
+        obstacles: the layout has obstacle cells (two more channels).
+
+    Raises:
+        ValueError: ``name`` is not registered.
+    """
+    return build_encoder(name, max_blocks, n_robots, n_regions, obstacles)
+
+
+def _od(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> OrderDependentGrid:
+    return OrderDependentGrid(max_blocks, n_robots, n_regions, obstacles)
+
+
+def _oi(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> OrderIndependentGrid:
+    return OrderIndependentGrid(n_robots, n_regions, obstacles)
+
+
+register_encoder("od", _od, replace=True)
+register_encoder("oi", _oi, replace=True)
 
 __all__ = ["EncoderInput", "OrderDependentGrid", "OrderIndependentGrid", "grid_encoder"]

@@ -14,11 +14,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from drystone.envs.actions import ActionSet, Decoded
 from drystone.envs.central import AssemblyEnv
-from drystone.envs.core import BuildState, EnvConfig
+from drystone.envs.core import EnvConfig
 from drystone.envs.parallel import AssemblyParallelEnv
 from drystone.envs.registration import IDS, SETUPS, make_config, register_envs
+from drystone.game import ActionSet, BuildState, Decoded
 
 register_envs()
 

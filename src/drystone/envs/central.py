@@ -10,9 +10,11 @@ import numpy as np
 from gymnasium import spaces
 
 from drystone.encoders.grid import grid_encoder
-from drystone.envs.actions import ActionSet
-from drystone.envs.core import BuildState, EnvConfig, sequential_step, task_from_options
+from drystone.envs.core import EnvConfig
+from drystone.game import ActionSet, BuildState, sequential_step, task_from_options
 from drystone.sim.physics import StaticsSolver
+from drystone.tasks.layouts import has_obstacles
+from drystone.tasks.rewards import StepOutcome
 
 
 def _n_regions(config: EnvConfig) -> int:
@@ -29,7 +31,7 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
     the action set is legal (as in the thesis).
 
     **Action** ``Discrete(n)``: an index into the thesis's augmented base action set
-    (:mod:`drystone.envs.actions`): ``(robot, support type, new type, j, i, k)`` in ``"last"`` mode,
+    (:mod:`drystone.game.actions`): ``(robot, support type, new type, j, i, k)`` in ``"last"`` mode,
     with a support-slot dimension in ``"any"`` mode.  Each action is the macro-action of thesis §3.2.4:
     the robot lets go of its block, places a new block against the support and holds it.
 
@@ -66,7 +68,7 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         self.action_set = ActionSet(
             cfg.block_shapes, cfg.layout.ground_shapes(), cfg.n_robots, cfg.mode, cfg.max_blocks, n_regions
         )
-        obstacles = bool(getattr(cfg.layout, "count", 0) or getattr(cfg.layout, "cells", ()))
+        obstacles = has_obstacles(cfg.layout)
         self.encoder = (
             grid_encoder(cfg.encoder, cfg.max_blocks, cfg.n_robots, n_regions, obstacles)
             if cfg.encoder != "none" else None
@@ -82,6 +84,7 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         self.action_space = spaces.Discrete(self.action_set.n)
         self.solver = StaticsSolver()
         self.state: BuildState | None = None
+        self._stands = lambda s: s.is_stable(self.solver)
         self._mask = np.zeros(self.action_set.n, dtype=np.int8)
 
     # ------------------------------------------------------------------ helpers
@@ -136,16 +139,16 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         if self.state is None or self.state.done:
             raise RuntimeError("call reset() before step(): the episode has not started or has ended")
         st = self.state
-        result = sequential_step(st, self.action_set, int(action), self._mask, self.solver)
-        reward = float(self.config.reward(result.outcome))
+        result = sequential_step(st, self.action_set, int(action), self._mask, self._stands)
+        reward = float(self.config.reward(result.step_outcome()))
         steps = st.steps + 1
-        terminated = result.outcome.failure or result.outcome.success
+        terminated = result.failure or result.success
         truncated = False
         event: str = result.event
         if not terminated and steps >= self.config.max_blocks:
             if self.config.timeout_is_failure:
                 terminated, event = True, "timeout"
-                reward = float(self.config.reward(type(result.outcome)("place", failure=True)))
+                reward = float(self.config.reward(StepOutcome("place", failure=True)))
             else:
                 truncated = True
         self.state = BuildState(
@@ -155,9 +158,9 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         if not terminated and not self._mask.any():
             # a dead end: the next robot cannot act (see drystone.envs.core)
             terminated, truncated, event = True, False, "no_legal_action"
-            reward = float(self.config.reward(type(result.outcome)("place", failure=True)))
+            reward = float(self.config.reward(StepOutcome("place", failure=True)))
             self.state = replace(self.state, done=True)
-        return self._obs(), reward, terminated, truncated, self._info(event, result.outcome.success)
+        return self._obs(), reward, terminated, truncated, self._info(event, result.success)
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
         """An ``[H, W, 3]`` uint8 picture of the structure (``render_mode="rgb_array"``)."""

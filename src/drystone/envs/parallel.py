@@ -9,7 +9,6 @@ layouts are named for what they are (``CenteredGap`` is what the code called ``r
 from __future__ import annotations
 
 import functools
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -17,16 +16,10 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from drystone.encoders.grid import grid_encoder
-from drystone.envs.actions import ActionSet
-from drystone.envs.core import (
-    BuildState,
-    EnvConfig,
-    place_block,
-    release_for_placement,
-    task_from_options,
-    try_finish,
-)
+from drystone.envs.core import EnvConfig
+from drystone.game import ActionSet, BuildState, simultaneous_round, task_from_options, to_action
 from drystone.sim.physics import StaticsSolver
+from drystone.tasks.layouts import has_obstacles
 from drystone.tasks.rewards import Aggregation, StepOutcome, aggregate
 
 
@@ -36,7 +29,7 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
     **Agents** ``robot_0 … robot_{N−1}``.  **Observation** per agent: ``{"observation": float32
     [C, W+1, H+1], "action_mask": int8 [n]}`` — the same grid for everyone, each agent's own mask.
     **Action** per agent: ``Discrete(n)`` over the per-robot base action set
-    ``([M+R,] Tg+Tb, Tb+1, Smax_sup, Smax_new, 6)`` (:mod:`drystone.envs.actions`); new type ``Tb`` is
+    ``([M+R,] Tg+Tb, Tb+1, Smax_sup, Smax_new, 6)`` (:mod:`drystone.game.actions`); new type ``Tb`` is
     *stay* (index ``action_set.stay_index``, always legal).
 
     **A round**: every mask is computed before anyone acts.  An action outside its mask is a failure of
@@ -86,7 +79,7 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
             cfg.block_shapes, cfg.layout.ground_shapes(), cfg.n_robots, cfg.mode, cfg.max_blocks, n_regions,
             per_robot=True,
         )
-        obstacles = bool(getattr(cfg.layout, "count", 0) or getattr(cfg.layout, "cells", ()))
+        obstacles = has_obstacles(cfg.layout)
         self.encoder = (
             # up to n_robots blocks a round: scale the OD block ids by the most blocks an episode can hold
             grid_encoder(cfg.encoder, cfg.max_blocks * cfg.n_robots, cfg.n_robots, n_regions, obstacles)
@@ -161,44 +154,14 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
             raise RuntimeError("call reset() before step(): the episode has not started or has ended")
         st = self.state
         aset = self.action_set
-        outcomes: dict[str, StepOutcome] = {}
-        events: dict[str, str] = {}
-        decoded = {}
-        for a in self.possible_agents:
-            act = int(actions.get(a, aset.stay_index))
-            if not (0 <= act < aset.n) or not self._masks[a][act]:
-                outcomes[a], events[a] = StepOutcome("place", failure=True), "illegal"
-                continue
-            d = aset.decode(st.structure, act, st.task.start_ground, robot=self._robot(a))
-            if d.stay:
-                outcomes[a], events[a] = StepOutcome("stay"), "stayed"
-            else:
-                decoded[a] = d
-        s = st.structure
-        failed = any(o.failure for o in outcomes.values())
-        if decoded and not failed:
-            s, ok = release_for_placement(s, [d.robot for d in decoded.values()], self.solver)
-            if not ok:
-                for a in decoded:
-                    outcomes[a], events[a] = StepOutcome("place", failure=True), "unstable_release"
-                failed = True
-        if not failed:
-            for a in sorted(decoded, key=self._robot):  # robot 0 places first
-                s, outcome, event = place_block(s, aset, decoded[a])
-                outcomes[a], events[a] = outcome, event
-                if outcome.failure:
-                    failed = True
-                    break
-        for a in decoded:  # robots that did not get to place (an earlier failure this round)
-            outcomes.setdefault(a, StepOutcome("place"))
-            events.setdefault(a, "not_placed")
-        success = False
-        if not failed:
-            finished = try_finish(s, self.solver)
-            if finished is not None:
-                s, success = finished, True
-                outcomes = {a: replace(o, success=True) for a, o in outcomes.items()}
-                events = {a: "success" for a in outcomes}
+        acts = {
+            self._robot(a): to_action(st, aset, int(actions.get(a, aset.stay_index)), self._masks[a], self._robot(a))
+            for a in self.possible_agents
+        }
+        rnd = simultaneous_round(st.structure, acts, lambda s: s.is_stable(self.solver))
+        s, failed, success = rnd.structure, rnd.failure, rnd.success
+        outcomes = {a: rnd.step_outcome(self._robot(a)) for a in self.possible_agents}
+        events: dict[str, str] = {a: rnd.events[self._robot(a)] for a in self.possible_agents}
         steps = st.steps + 1
         terminated = failed or success
         truncated = False

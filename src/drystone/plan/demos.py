@@ -14,7 +14,7 @@ import numpy as np
 
 from drystone.envs.central import AssemblyEnv
 from drystone.envs.core import EnvConfig
-from drystone.plan.planner import plan, plan_actions
+from drystone.plan.planner import gap_task, layout_gaps, plan, plan_actions
 
 
 @dataclass(frozen=True)
@@ -39,14 +39,14 @@ def demonstrations(
     transitions of each plan replayed in the environment.
 
     Raises:
+        ValueError: the configuration's layout has no gaps.
         RuntimeError: a planned action is not legal in the environment (a bug; never expected).
     """
     env = AssemblyEnv(config)
-    make = getattr(config.layout, "make", None)
-    if make is None:
+    if layout_gaps(config.layout) is None:
         raise ValueError("demonstrations need a layout with gaps (make(gap))")
     for gap in gaps:
-        task = make(gap)
+        task = gap_task(config.layout, gap)
         result = plan(task.structure, config.block_shapes, mode=config.mode, start_ground=task.start_ground,
                       budget=budget, seed=seed, max_blocks=config.max_blocks)
         if result.plan is None:

@@ -1,8 +1,12 @@
 """A trained learner as the planner's guide (AlphaZero-style): its policy as the MCTS prior, its critic
 as the leaf value.
 
->>> guide = PolicyGuide.from_checkpoint("runs/exp5.3-sac-cpu-seed0/checkpoint.pt", gap=8)  # doctest: +SKIP
+>>> from drystone.train.guide import load_guide                                             # doctest: +SKIP
+>>> guide = load_guide("runs/exp5.3-sac-cpu-seed0/checkpoint.pt", gap=8)                     # doctest: +SKIP
 >>> mcts = MCTS(shapes, prior=guide.prior, value=guide.value, rollout_policy=True)          # doctest: +SKIP
+
+This module takes a loaded policy and never imports :mod:`drystone.train` (search takes hooks, not
+checkpoints): :func:`drystone.train.guide.load_guide` loads a checkpoint into a :class:`PolicyGuide`.
 
 A planner node is a structure (holds included) and the robot to act.  :class:`PolicyGuide` turns it
 into the environment's observation with :meth:`drystone.envs.AssemblyEnv.observe` (the same encoder
@@ -22,12 +26,11 @@ Needs torch (the ``graph`` extra) and a centralized checkpoint with a grid (OD/O
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from drystone.envs.core import BuildState
+from drystone.game.state import BuildState
 from drystone.plan.planner import move_action
 from drystone.plan.search import Child
 from drystone.sim.structure import Structure
@@ -38,8 +41,10 @@ class PolicyGuide:
     """Prior and value callables for :class:`drystone.plan.MCTS` from a loaded policy.
 
     Args:
-        policy: a :class:`drystone.train.loop.Policy` (:func:`drystone.train.load_policy`) of a
-            centralized run.
+        policy: a loaded policy of a centralized run (a :class:`drystone.train.checkpoints.Policy`, as
+            :func:`drystone.train.load_policy` returns it; :func:`drystone.train.guide.load_guide`
+            loads a checkpoint into a guide): its ``env`` (an :class:`~drystone.envs.AssemblyEnv`),
+            ``observer`` and ``learners`` (one) are used.
         task: the task being planned (its start ground and gap enter the observation).
         floor: mixing weight of the uniform prior, ``w = (1 − floor)·k·π + floor`` over the ``k``
             children (mean weight 1).
@@ -66,25 +71,6 @@ class PolicyGuide:
         self.prior_calls = 0
         self.value_calls = 0
         self._cache: dict[tuple[object, ...], tuple[np.ndarray, np.ndarray, float]] = {}
-
-    @classmethod
-    def from_checkpoint(cls, path: Path | str, gap: int | None = None, task: Task | None = None,
-                        **kwargs: Any) -> PolicyGuide:
-        """The guide of checkpoint ``path`` on ``task`` (or on its layout's task for ``gap``).
-
-        Raises:
-            FileNotFoundError, drystone.train.config.ConfigError: as :func:`drystone.train.load_policy`.
-            ValueError: neither ``gap`` nor ``task``, or a layout without gaps.
-        """
-        from drystone.train.loop import load_policy
-
-        policy = load_policy(path)
-        if task is None:
-            make = getattr(policy.env.config.layout, "make", None)
-            if gap is None or make is None:
-                raise ValueError("give task=..., or gap=N for a layout with gaps")
-            task = make(gap)
-        return cls(policy, task, **kwargs)
 
     # ------------------------------------------------------------------ evaluation of a node
     def _evaluate(self, structure: Structure, robot: int) -> tuple[np.ndarray, np.ndarray, float]:

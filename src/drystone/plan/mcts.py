@@ -71,9 +71,11 @@ class MCTS:
 
     def search(
         self, start: Structure, time_budget: float = 60.0, node_budget: int = 100_000,
-        solver: StaticsSolver | None = None,
+        solver: StaticsSolver | None = None, robot: int = 0,
     ) -> Plan | SearchStats:
-        """Search from ``start``; a :class:`Plan` or the stats of a failure."""
+        """Search from ``start`` — any state of an episode, blocks and holds included — with robot
+        ``robot`` to act; a :class:`Plan` (at most ``max_blocks`` more blocks) or the stats of a failure."""
+        robot0 = robot
         solver = solver or StaticsSolver()
         lp0 = solver.solves
         t0 = time.perf_counter()
@@ -97,7 +99,7 @@ class MCTS:
 
         while time.perf_counter() - t0 < time_budget and iterations < node_budget:
             iterations += 1
-            s, robot, moves = start, 0, ()
+            s, robot, moves = start, robot0, ()
             path: list[Key] = [ex.key(s, robot)]
             outcome: float | None = None
             # selection / expansion

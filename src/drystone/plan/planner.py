@@ -1,35 +1,32 @@
-"""The planner front end: a portfolio of searches within one time budget, and what a plan becomes
-(environment actions, a ``drystone.episode/1`` file).
+"""The planner front end: a named search (a portfolio of searches by default) within one time budget,
+one gap of a named setup planned end to end, and what a plan becomes (environment actions, a
+``drystone.episode/1`` file).
 
 The portfolio tries, in order, beam searches with a few heuristic weightings and growing beams, then
 MCTS, each with the time that is left; the first plan wins.  Everything is deterministic for a seed.
+Searches are looked up by name in :data:`drystone.plan.registry.SEARCHES`.
 """
 
 from __future__ import annotations
 
+import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
-from drystone.plan.mcts import MCTS
-from drystone.plan.search import BeamSearch, Child, Heuristic, Mode, Move, Plan, SearchStats
-from drystone.sim.episode import EpisodeRecorder, EpisodeSpec
+from drystone.plan.registry import PORTFOLIO, Prior, SearchProblem, Value, get_search, searchers
+from drystone.plan.search import Mode, Move, Plan, SearchStats
+from drystone.sim.episode import EpisodeSpec
 from drystone.sim.physics import StaticsSolver
+from drystone.sim.recording import EpisodeRecorder
 from drystone.sim.shapes import Shape
 from drystone.sim.structure import Structure
+from drystone.tasks.layouts import Layout, Task, gap_range, make_gap
 
-Algorithm = Literal["portfolio", "beam", "mcts"]
-
-PORTFOLIO: tuple[tuple[Heuristic, int, int], ...] = (
-    (Heuristic(dstar=1.0, force=0.3, sides=0.3, height=-0.6), 24, 6),
-    (Heuristic(dstar=1.0, force=0.0, sides=0.2, height=-0.3), 24, 6),
-    (Heuristic(dstar=0.5, force=0.3, sides=0.2, height=-0.5), 24, 6),
-    (Heuristic(dstar=1.0, force=0.5, sides=0.05, height=0.05), 64, 12),
-    (Heuristic(dstar=1.0, force=0.3, sides=0.3, height=-0.6), 96, 12),
-    (Heuristic(dstar=0.7, force=0.3, sides=0.3, height=-0.9), 96, 12),
-)
-"""(heuristic, beam width, children per node) tried in order by the portfolio."""
+Algorithm = str
+"""The name of a registered search (:data:`drystone.plan.registry.SEARCHES`): ``"portfolio"``,
+``"beam"``, ``"mcts"``, or one added with :func:`~drystone.plan.registry.register_search`."""
 
 
 @dataclass(frozen=True)
@@ -68,9 +65,10 @@ def plan(
     algorithm: Algorithm = "portfolio",
     max_blocks: int = 30,
     *,
-    prior: Callable[[Structure, list[Child]], Sequence[float]] | None = None,
-    value: Callable[[Structure, int], float] | None = None,
+    prior: Prior | None = None,
+    value: Value | None = None,
     rollout_policy: bool = False,
+    robot: int = 0,
 ) -> PlanResult:
     """Find a construction from ``start`` (grounds only) within ``budget`` seconds.
 
@@ -81,36 +79,154 @@ def plan(
         start_ground: ground of the first block in "last" mode (default: the last ground).
         budget: seconds for all attempts together.
         seed: seed of every attempt.
-        algorithm: ``"portfolio"`` (default), ``"beam"`` (the first portfolio entry only) or ``"mcts"``.
+        algorithm: a registered search (:data:`~drystone.plan.registry.SEARCHES`): ``"portfolio"``
+            (default), ``"beam"`` (the first portfolio entry only), ``"mcts"``, or one added with
+            :func:`~drystone.plan.registry.register_search`.  Its searchers run in order, each with
+            the time left; the first plan wins.
         max_blocks: most blocks a plan may use.
-        prior, value, rollout_policy: the MCTS's policy hooks (:class:`~drystone.plan.MCTS`; e.g. a
-            :class:`~drystone.plan.guide.PolicyGuide`), used by its attempt.
+        robot: the robot to act first (a search may start from any state of an episode: ``start`` may
+            hold blocks and holds; the acting robot lets go first, as the rules say).
+        prior, value, rollout_policy: the policy hooks (:class:`~drystone.plan.MCTS`; e.g. a
+            :class:`~drystone.plan.guide.PolicyGuide`), for the searchers that take them.
+
+    Raises:
+        ValueError: ``algorithm`` is not a registered search.
     """
+    get_search(algorithm)  # an unknown name fails before any time is spent
+    problem = SearchProblem(shapes, mode, start_ground, max_blocks, seed, prior, value, rollout_policy)
     t0 = time.perf_counter()
     solver = StaticsSolver()
     attempts: list[SearchStats] = []
-    configs = PORTFOLIO[:1] if algorithm == "beam" else PORTFOLIO if algorithm == "portfolio" else ()
-    for heuristic, width, children in configs:
+    for searcher in searchers(algorithm, problem):
         left = budget - (time.perf_counter() - t0)
         if left <= 0:
             break
-        search = BeamSearch(shapes, mode, width, children, max_blocks, heuristic, seed, start_ground)
-        result = search.search(start, time_budget=left, solver=solver)
+        result = searcher.search(start, time_budget=left, solver=solver, robot=robot)
         if isinstance(result, Plan):
             attempts.append(result.stats)
             return PlanResult(result, tuple(attempts), time.perf_counter() - t0)
         attempts.append(result)
-    if algorithm in ("portfolio", "mcts"):
-        left = budget - (time.perf_counter() - t0)
-        if left > 0:
-            mcts = MCTS(shapes, mode, PORTFOLIO[0][0], start_ground, max_blocks=max_blocks, seed=seed,
-                        prior=prior, value=value, rollout_policy=rollout_policy)
-            result = mcts.search(start, time_budget=left, solver=solver)
-            if isinstance(result, Plan):
-                attempts.append(result.stats)
-                return PlanResult(result, tuple(attempts), time.perf_counter() - t0)
-            attempts.append(result)
     return PlanResult(None, tuple(attempts), time.perf_counter() - t0)
+
+
+# ------------------------------------------------------------------------------- one gap of a setup
+# The layout attributes a gap needs (``gaps``, ``make``) are read here and nowhere else in the planner.
+def layout_gaps(layout: Layout) -> tuple[int, int] | None:
+    """The inclusive gap range ``(lo, hi)`` (side lengths) of a layout whose tasks are made per gap
+    (a :class:`~drystone.tasks.layouts.GapLayout`); ``None`` for any other layout."""
+    return gap_range(layout)
+
+
+def gap_task(layout: Layout, gap: int) -> Task:
+    """The task of gap ``gap`` (side lengths) of a layout with gaps (:func:`layout_gaps`).
+
+    Raises:
+        ValueError: the layout has no gaps, or (from the layout) ``gap`` is outside its range.
+    """
+    return make_gap(layout, gap)
+
+
+def check_gaps(setup: str, gaps: Sequence[int]) -> None:
+    """Raise ``ValueError`` (one line) when ``setup`` is unknown, has no gap range, or a gap is outside it."""
+    from drystone.envs.registration import make_config
+
+    try:
+        layout = make_config(setup).layout
+    except KeyError as exc:
+        raise ValueError(exc.args[0]) from None
+    span = layout_gaps(layout)
+    if span is None:
+        raise ValueError(f"setup {setup!r} has no gap range to plan over")
+    lo, hi = span
+    bad = [g for g in gaps if not lo <= g <= hi]
+    if bad or not gaps:
+        raise ValueError(f"gaps must be in {lo}..{hi} for setup {setup}, got {list(gaps)}")
+
+
+@dataclass(frozen=True)
+class GapPlan:
+    """The planner's result on one gap of a setup (:func:`plan_gap`).
+
+    Attributes:
+        setup, gap, mode, seed: what was planned (gap in side lengths).
+        found: a plan was found (and replays to a success).
+        n_blocks: blocks of the plan (0 when none).
+        nodes, lp_solves: search effort over all attempts.
+        seconds: wall time of the search (s); the only field that differs between equal runs.
+        episode: the plan as a ``drystone.episode/1`` spec, or ``None``.
+        message: why there is no plan (closest approach ``d*`` and largest robot force), else ``""``.
+        best_dstar: the smallest free-air distance between the grounds any attempt reached (side
+            lengths; 0 for a plan, NaN when no attempt ran).
+        max_robot_force: the largest robot force any viable state needed.
+    """
+
+    setup: str
+    gap: int
+    mode: str
+    seed: int
+    found: bool
+    n_blocks: int
+    nodes: int
+    lp_solves: int
+    seconds: float
+    episode: EpisodeSpec | None
+    message: str = ""
+    best_dstar: float = math.nan
+    max_robot_force: float = 0.0
+
+    def key(self) -> tuple[Any, ...]:
+        """Everything but :attr:`seconds` (and the diagnostics already in :attr:`message`): equal for
+        equal searches."""
+        return (self.setup, self.gap, self.mode, self.seed, self.found, self.n_blocks, self.nodes,
+                self.lp_solves, self.episode, self.message)
+
+
+def plan_gap(setup: str, gap: int, mode: str = "last", budget: float = 60.0, seed: int = 0,
+             algorithm: Algorithm = "portfolio", *, prior: Prior | None = None, value: Value | None = None,
+             rollout_policy: bool = False) -> GapPlan:
+    """Plan one gap of a named setup and turn the plan into an episode (``drystone plan --gap``).
+
+    Args:
+        setup: a named setup (:data:`drystone.envs.registration.SETUPS`: ``quick``, ``exp5.1``,
+            ``exp5.2``, ``exp5.3``); its block types and block limit are used.
+        gap: the gap in side lengths (in the setup's range).
+        mode: ``"last"`` or ``"any"`` support.
+        budget: seconds for the whole search (> 0).
+        seed: the search's seed.
+        algorithm: a registered search (:func:`plan`).
+        prior, value, rollout_policy: policy hooks for the search (:func:`plan`), e.g. of a
+            :class:`~drystone.plan.guide.PolicyGuide` made for the same setup and gap.
+
+    Returns:
+        the :class:`GapPlan`; its episode (titled ``"SETUP, gap N: K blocks"``, source
+        ``"drystone plan"``) replays to a success.
+
+    Raises:
+        ValueError: unknown setup or search, gap out of range, or a budget that is not a positive number.
+    """
+    from drystone.envs.registration import make_config
+
+    check_gaps(setup, [gap])
+    if not math.isfinite(budget) or budget <= 0:
+        raise ValueError(f"the budget must be a positive number of seconds, got {budget}")
+    cfg = make_config(setup)
+    task = gap_task(cfg.layout, gap)
+    result = plan(task.structure, cfg.block_shapes, mode=mode, start_ground=task.start_ground,  # type: ignore[arg-type]
+                  budget=budget, seed=seed, algorithm=algorithm, max_blocks=cfg.max_blocks,
+                  prior=prior, value=value, rollout_policy=rollout_policy)
+    best = min((a.best_dstar for a in result.attempts), default=math.nan)
+    force = max((a.max_robot_force for a in result.attempts), default=0.0)
+    if result.plan is None:
+        msg = (f"no plan within {budget:g} s: closest approach d* = {best:.2f}, "
+               f"largest robot force needed {force:.1f}")
+        return GapPlan(setup, gap, mode, seed, False, 0, result.nodes, result.lp_solves, result.seconds, None, msg,
+                       best, force)
+    found = result.plan
+    spec = plan_episode(task.structure, found, cfg.block_shapes,
+                        title=f"{setup}, gap {gap}: {found.n_blocks} blocks", source="drystone plan",
+                        gap=gap, setup=setup, mode=mode, seed=seed)
+    return GapPlan(setup, gap, mode, seed, True, found.n_blocks, result.nodes, result.lp_solves, result.seconds,
+                   spec, "", best, force)
 
 
 def plan_episode(start: Structure, found: Plan, shapes: Sequence[Shape], **meta: Any) -> EpisodeSpec:
@@ -124,7 +240,7 @@ def plan_episode(start: Structure, found: Plan, shapes: Sequence[Shape], **meta:
 def move_action(action_set: Any, structure: Structure, move: Move) -> int:
     """The flat action of :class:`drystone.envs.ActionSet` ``action_set`` that makes ``move`` in
     ``structure`` (the state before the move, holds included)."""
-    from drystone.envs.actions import Decoded
+    from drystone.game.actions import Decoded
 
     u = action_set.support_type(structure, move.support)
     d = Decoded(move.robot, False, move.support, u, move.shape, move.support_side, move.new_side, move.k)
@@ -142,3 +258,7 @@ def plan_actions(found: Plan, env: Any) -> list[int]:
         released = s.release(m.robot) if s.holds[m.robot] >= 0 else s
         s = released.place(aset.block_shapes[m.shape], m.offset, held_by=m.robot).structure
     return out
+
+
+__all__ = ["PORTFOLIO", "Algorithm", "GapPlan", "PlanResult", "check_gaps", "gap_task", "layout_gaps",
+           "move_action", "plan", "plan_actions", "plan_episode", "plan_gap"]

@@ -1,9 +1,11 @@
 """Search over the exact simulator: beam search with a transposition table and documented heuristics.
 
-The search space is the centralized game of :mod:`drystone.envs` (the same macro-action: the acting
-robot lets go of its block — the structure must stand — places a block against the last block or, in
-"any support" mode, against any element, and holds it; robots alternate).  Transitions are the
-simulator's verdicts, so every plan it returns is a legal, successful episode.
+The search space is the centralized game (the same macro-action: the acting robot lets go of its block
+— the structure must stand — places a block against the last block or, in "any support" mode, against
+any element, and holds it; robots alternate).  Every transition is decided by the one rules layer,
+:func:`drystone.game.rules.let_go` and :func:`drystone.game.rules.apply`, so every plan it returns is a
+legal, successful episode.  A search may start from any state of an episode, blocks and holds included
+(the acting robot's release is checked first).
 
 Cheap filters run before any LP: a candidate placement must be inside the grid and collide with
 nothing (one vectorised occupancy lookup for all candidates).  Candidates are then ordered by the cheap
@@ -39,7 +41,9 @@ from typing import Literal
 
 import numpy as np
 
+from drystone.game.rules import Transition, apply, let_go
 from drystone.sim.actions import feasible_placements
+from drystone.sim.episode import Action
 from drystone.sim.physics import StaticsSolver
 from drystone.sim.shapes import Shape
 from drystone.sim.structure import Structure
@@ -163,6 +167,26 @@ class Expander:
 
     def __post_init__(self) -> None:
         self._rng = np.random.default_rng(self.seed)
+        self._verdicts: dict[tuple[object, ...], bool] = {}
+
+    def _state_key(self, s: Structure) -> tuple[object, ...]:
+        blocks = [(b.shape.name, b.offset) for b in s.blocks]
+        return (frozenset(blocks), tuple(blocks[h] if h >= 0 else None for h in s.holds))
+
+    def stands(self, s: Structure) -> bool:
+        """The stability verdict the rules ask for (the LP, or the verdict this search already paid for
+        when it checked the next robot's release of a child)."""
+        key = self._state_key(s)
+        v = self._verdicts.get(key)
+        if v is None:
+            v = s.is_stable(self.solver)
+            self._remember(key, v)
+        return v
+
+    def _remember(self, key: tuple[object, ...], verdict: bool) -> None:
+        if len(self._verdicts) > 200_000:
+            self._verdicts.clear()
+        self._verdicts[key] = verdict
 
     def key(self, structure: Structure, robot: int) -> tuple[object, ...]:
         """Transposition key of a node (see the module docstring)."""
@@ -181,6 +205,19 @@ class Expander:
         last = new if self.mode == "last" else None
         return (frozenset([*blocks, new]), holds, nxt, last)
 
+    def transition(self, s: Structure, robot: int, shape: int, offset: tuple[int, int]) -> Transition:
+        """What the rules make of robot ``robot`` placing block type ``shape`` at ``offset`` in ``s``
+        (the acting robot lets go first): the one decision :meth:`children` builds on."""
+        released, ok = let_go(s, [robot], self.stands)
+        action = Action.place(robot, self.shapes[shape], offset)
+        if not ok:
+            return Transition(action, "unstable_release", released, released)
+        return self._place(released, action)
+
+    def _place(self, released: Structure, action: Action) -> Transition:
+        # the robot has let go already: the rules do not ask for the release again
+        return apply(released, action, self.stands)
+
     def supports(self, s: Structure) -> list[int]:
         """Elements the next block may be placed against."""
         if self.mode == "last":
@@ -198,7 +235,9 @@ class Expander:
         n_robots = len(s.holds)
         fx, fy = s.physics.robot_max_force
         force_limit = max(min(fx, fy), 1e-9)
-        released = s.release(robot) if s.holds[robot] >= 0 else s
+        released, ok = let_go(s, [robot], self.stands)
+        if not ok:
+            return []
         fp = feasible_placements(released, self.shapes, self.supports(released))
         if len(fp) == 0:
             return []
@@ -220,20 +259,22 @@ class Expander:
                     self.merged += 1
                     continue
                 seen.add(key)
-            child = released.place(self.shapes[int(fp.shape[q])], offsets[q], held_by=robot).structure
+            t = self._place(released, Action.place(robot, self.shapes[int(fp.shape[q])], offsets[q]))
+            if t.placed is None:
+                continue
+            child = t.placed.structure
             move = Move(
-                robot, int(fp.shape[q]), (int(fp.offset[q, 0]), int(fp.offset[q, 1])),
+                robot, int(fp.shape[q]), offsets[q],
                 int(fp.support[q]), int(fp.k[q]), int(fp.support_side[q]), int(fp.new_side[q]),
             )
             self.generated += 1
             self.best_dstar = min(self.best_dstar, float(dstars[q]))
-            if child.connected:
-                free = child.release_all()
-                if free.is_stable(self.solver):
-                    return [Child(child, nxt, move, float(cheap[q]), free)]
-            # will it stand when the next robot lets go (only the new block held)?
+            if t.success:
+                return [Child(child, nxt, move, float(cheap[q]), t.structure)]
+            # pruning: will it stand when the next robot lets go (only the new block held)?
             after = child.release(nxt) if child.holds[nxt] >= 0 else child
             res = after.stability(self.solver, forces=True)
+            self._remember(self._state_key(after), res.stable)
             if not res.stable:
                 continue
             force = max(abs(v) for v in res.robot_force(robot)) / force_limit
@@ -270,17 +311,19 @@ class BeamSearch:
 
     def search(
         self, start: Structure, time_budget: float = 60.0, node_budget: int = 100_000,
-        solver: StaticsSolver | None = None,
+        solver: StaticsSolver | None = None, robot: int = 0,
     ) -> Plan | SearchStats:
-        """Search from ``start`` (grounds, no blocks); a :class:`Plan`, or the stats of a failure."""
+        """Search from ``start`` — the empty task or any state of an episode, blocks and holds included —
+        with robot ``robot`` to act; a :class:`Plan` (at most ``max_blocks`` more blocks), or the stats
+        of a failure."""
         solver = solver or StaticsSolver()
         lp0 = solver.solves
         t0 = time.perf_counter()
         ex = Expander(self.shapes, self.mode, self.heuristic, self.start_ground % max(1, start.n_grounds),
                       self.seed, solver)
         ex.best_dstar = float(start.dstar.max()) if start.n_grounds > 1 else 0.0
-        seen: set[tuple[object, ...]] = {ex.key(start, 0)}
-        beam = [_Node(start, 0, 0, (), 0.0)]
+        seen: set[tuple[object, ...]] = {ex.key(start, robot)}
+        beam = [_Node(start, robot, 0, (), 0.0)]
         nodes = 0
 
         def stats(solved: bool, at: float | None) -> SearchStats:

@@ -14,7 +14,7 @@ The thesis's way of drawing (thesis §2.1, §2.2.9; facts §9):
 * failure points of the soft LP as thick red arrows (thesis Fig. 13).
 
 Nothing here solves an LP more than once per picture or frame: a :class:`Scene` carries the solution,
-and a replayed :class:`~drystone.sim.episode.Frame` already holds it.  This package is the only one
+and a replayed :class:`~drystone.game.replay.Frame` already holds it.  This package is the only one
 that imports matplotlib (``drystone.sim`` stays pure).
 
 Example::
@@ -38,6 +38,7 @@ from drystone.render.animate import (
     save_animation,
 )
 from drystone.render.draw import RenderOptions, draw_scene, view_box
+from drystone.render.misfit import SpecPicture, misfit_picture, spec_picture
 from drystone.render.picture import Picture, frame_picture, save_structure, structure_picture
 from drystone.render.plots import (
     GAP_BUCKETS,
@@ -73,6 +74,7 @@ __all__ = [
     "Picture",
     "RenderOptions",
     "Scene",
+    "SpecPicture",
     "Style",
     "band",
     "block_loads",
@@ -84,12 +86,14 @@ __all__ = [
     "frame_pixels",
     "gif_bytes",
     "html_page",
+    "misfit_picture",
     "plot_metric_curves",
     "plot_success_by_gap",
     "save_animation",
     "save_structure",
     "scene_of",
     "scene_of_frame",
+    "spec_picture",
     "structure_picture",
     "success_by_gap",
     "view_box",

@@ -1,6 +1,6 @@
 """Animations of a replayed episode: a GIF (Pillow) and a self-contained HTML page.
 
-Every frame is drawn from the LP solution its :class:`~drystone.sim.episode.Frame` carries (solved once
+Every frame is drawn from the LP solution its :class:`~drystone.game.replay.Frame` carries (solved once
 per frame during the replay; the thesis code solved it again for every block of every frame).  All
 frames share one view, so the structure does not jump.  Frame ``k`` outlines the block of step
 ``k + 1`` in the colour of the robot about to place it (thesis Fig. 9), and a failed placement in the
@@ -24,11 +24,11 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from drystone.game.replay import Replay
 from drystone.render import _figure
 from drystone.render.draw import Box, RenderOptions, caption_lines, draw_scene, view_box
 from drystone.render.scene import Scene, scene_of_frame
 from drystone.sim.atomic import write_atomic
-from drystone.sim.episode import Replay
 
 ANIMATION_FORMATS = ("gif", "html")
 """File formats of an animation."""

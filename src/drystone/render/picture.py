@@ -10,10 +10,11 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from drystone.game.replay import Frame
 from drystone.render import _figure
 from drystone.render.draw import Box, RenderOptions, draw_scene
 from drystone.render.scene import Intent, Scene, scene_of, scene_of_frame
-from drystone.sim.episode import Action, Frame
+from drystone.sim.episode import Action
 from drystone.sim.physics import StaticsSolver
 from drystone.sim.structure import Structure
 

@@ -21,16 +21,9 @@ import numpy as np
 from matplotlib.patches import Patch
 from numpy.typing import ArrayLike
 
+from drystone.game import GAP_BUCKETS  # the thesis's buckets (drystone.tasks.buckets), (label, lo, hi)
 from drystone.render import _figure
 from drystone.sim.types import FloatArray
-
-GAP_BUCKETS: tuple[tuple[str, int, int], ...] = (
-    ("easy 1–4", 1, 4),
-    ("hard 5–7", 5, 7),
-    ("extreme 8–10", 8, 10),
-    ("extreme 11–19", 11, 19),
-)
-"""The thesis's difficulty buckets: ``(label, first gap, last gap)`` (DESIGN.md §7)."""
 
 Counts = Mapping[int, tuple[int, int]]
 """Per gap: ``(successes, episodes)``."""

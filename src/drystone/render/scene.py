@@ -20,8 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drystone.game.replay import Frame
 from drystone.sim import lattice
-from drystone.sim.episode import Action, ActionKind, Frame, Placement
+from drystone.sim.episode import Action, ActionKind, Placement
 from drystone.sim.physics import FailurePoint, StaticsResult, StaticsSolver, Status
 from drystone.sim.structure import Element, Structure, default_solver
 from drystone.sim.types import FloatArray, IntArray

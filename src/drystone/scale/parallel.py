@@ -10,33 +10,25 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from drystone.plan.planner import GapPlan, check_gaps, plan_gap
+from drystone.plan.registry import get_search
 from drystone.scale._ray import ray_session
 
 if TYPE_CHECKING:
-    from drystone.sim.episode import EpisodeSpec
-    from drystone.train.loop import GapStats
-
-MODES = {"greedy": "greedy", "stochastic": "explore"}
-"""Evaluation policy name → the learners' act mode."""
+    from drystone.train.evaluation import GapStats
 
 
 # ------------------------------------------------------------------------------------------ evaluation
 def _eval_worker(checkpoint: str, gaps: list[int], episodes: dict[str, int], seed: int
                  ) -> dict[str, dict[int, GapStats]]:
-    from drystone.train.evaluation import evaluate_seeded
-    from drystone.train.loop import load_policy
+    from drystone.train.checkpoints import load_policy
+    from drystone.train.evaluation import evaluate_learners
 
     policy = load_policy(checkpoint)
-    out: dict[str, dict[int, GapStats]] = {}
-    for name, n in episodes.items():
-        if n > 0:
-            out[name] = evaluate_seeded(policy.env, policy.observer, policy.learners, gaps,  # type: ignore[arg-type]
-                                        MODES[name], n, seed)  # type: ignore[arg-type]
-    return out
+    return evaluate_learners(policy.env, policy.observer, policy.learners, gaps, episodes, seed)
 
 
 def evaluate_checkpoint(checkpoint: Path | str, episodes: int = 10, seed: int = 0, gaps: Sequence[int] | None = None,
@@ -68,7 +60,7 @@ def evaluate_checkpoint(checkpoint: Path | str, episodes: int = 10, seed: int = 
         ValueError: negative episode counts, or a gap outside the checkpoint's range.
         RayNotInstalled: ``use_ray`` without Ray.
     """
-    from drystone.train.loop import CHECKPOINT_NAME, load_policy
+    from drystone.train.checkpoints import CHECKPOINT_NAME, load_policy
 
     path = Path(checkpoint)
     if path.is_dir():
@@ -97,101 +89,14 @@ def evaluate_checkpoint(checkpoint: Path | str, episodes: int = 10, seed: int = 
 
 
 # -------------------------------------------------------------------------------------------- planning
-@dataclass(frozen=True)
-class GapPlan:
-    """The planner's result on one gap of a setup.
-
-    Attributes:
-        setup, gap, mode, seed: what was planned (gap in side lengths).
-        found: a plan was found (and replays to a success).
-        n_blocks: blocks of the plan (0 when none).
-        nodes, lp_solves: search effort over all attempts.
-        seconds: wall time of the search (s); the only field that differs between equal runs.
-        episode: the plan as a ``drystone.episode/1`` spec, or ``None``.
-        message: why there is no plan (closest approach ``d*`` and largest robot force), else ``""``.
-    """
-
-    setup: str
-    gap: int
-    mode: str
-    seed: int
-    found: bool
-    n_blocks: int
-    nodes: int
-    lp_solves: int
-    seconds: float
-    episode: EpisodeSpec | None
-    message: str = ""
-
-    def key(self) -> tuple[Any, ...]:
-        """Everything but :attr:`seconds`: equal for equal searches."""
-        return (self.setup, self.gap, self.mode, self.seed, self.found, self.n_blocks, self.nodes,
-                self.lp_solves, self.episode, self.message)
-
-
-def check_gaps(setup: str, gaps: Sequence[int]) -> None:
-    """Raise ``ValueError`` (one line) when ``setup`` is unknown, has no gap range, or a gap is outside it."""
-    from drystone.envs.registration import make_config
-
-    try:
-        layout = make_config(setup).layout
-    except KeyError as exc:
-        raise ValueError(exc.args[0]) from None
-    lo, hi = getattr(layout, "gaps", (None, None))
-    if getattr(layout, "make", None) is None or lo is None:
-        raise ValueError(f"setup {setup!r} has no gap range to plan over")
-    bad = [g for g in gaps if not lo <= g <= hi]
-    if bad or not gaps:
-        raise ValueError(f"gaps must be in {lo}..{hi} for setup {setup}, got {list(gaps)}")
-
-
-def plan_gap(setup: str, gap: int, mode: str = "last", budget: float = 60.0, seed: int = 0,
-             algorithm: str = "portfolio") -> GapPlan:
-    """Plan one gap of a named setup, as ``drystone plan --gap`` does (without Ray).
-
-    Args:
-        setup: ``quick``, ``exp5.1``, ``exp5.2`` or ``exp5.3``.
-        gap: the gap in side lengths (in the setup's range).
-        mode: ``"last"`` or ``"any"`` support.
-        budget: seconds for the whole search (> 0).
-        seed: the search's seed.
-        algorithm: ``"portfolio"``, ``"beam"`` or ``"mcts"``.
-
-    Raises:
-        ValueError: unknown setup, gap out of range, or a budget that is not a positive number.
-    """
-    from drystone.envs.registration import make_config
-    from drystone.plan.planner import plan, plan_episode
-
-    check_gaps(setup, [gap])
-    if not math.isfinite(budget) or budget <= 0:
-        raise ValueError(f"the budget must be a positive number of seconds, got {budget}")
-    cfg = make_config(setup)
-    task = cfg.layout.make(gap)  # type: ignore[attr-defined]
-    result = plan(task.structure, cfg.block_shapes, mode=mode, start_ground=task.start_ground,  # type: ignore[arg-type]
-                  budget=budget, seed=seed, algorithm=algorithm, max_blocks=cfg.max_blocks)  # type: ignore[arg-type]
-    if result.plan is None:
-        best = min((a.best_dstar for a in result.attempts), default=float("nan"))
-        force = max((a.max_robot_force for a in result.attempts), default=0.0)
-        msg = (f"no plan within {budget:g} s: closest approach d* = {best:.2f}, "
-               f"largest robot force needed {force:.1f}")
-        return GapPlan(setup, gap, mode, seed, False, 0, result.nodes, result.lp_solves, result.seconds, None, msg)
-    found = result.plan
-    spec = plan_episode(task.structure, found, cfg.block_shapes,
-                        title=f"{setup}, gap {gap}: {found.n_blocks} blocks", source="drystone plan",
-                        gap=gap, setup=setup, mode=mode, seed=seed)
-    return GapPlan(setup, gap, mode, seed, True, found.n_blocks, result.nodes, result.lp_solves, result.seconds,
-                   spec)
-
-
 def plan_gaps(setup: str, gaps: Sequence[int], mode: str = "last", budget: float = 60.0, seed: int = 0,
               algorithm: str = "portfolio", out_dir: Path | str | None = None, use_ray: bool = False,
               address: str | None = None, num_cpus: int | None = None, temp_dir: Path | str | None = None
               ) -> list[GapPlan]:
-    """Plan every gap of ``gaps`` (:func:`plan_gap` each, ``budget`` seconds per gap).
+    """Plan every gap of ``gaps`` (:func:`drystone.plan.plan_gap` each, ``budget`` seconds per gap).
 
     Args:
-        setup, mode, budget, seed, algorithm: as :func:`plan_gap`.
+        setup, mode, budget, seed, algorithm: as :func:`drystone.plan.plan_gap` (which plans each gap).
         gaps: gaps in side lengths (repeats dropped; planned in increasing order).
         out_dir: when given, each plan found is written (atomically, by this process) to
             ``out_dir/gapN.json`` as a ``drystone.episode/1`` file.
@@ -203,13 +108,14 @@ def plan_gaps(setup: str, gaps: Sequence[int], mode: str = "last", budget: float
         Ray when every search ends within its budget.
 
     Raises:
-        ValueError: as :func:`plan_gap`, checked for every gap before anything runs.
+        ValueError: as :func:`drystone.plan.plan_gap`, checked for every gap before anything runs.
         RayNotInstalled: ``use_ray`` without Ray.
     """
     chosen = sorted(set(gaps))
     check_gaps(setup, chosen)
     if not math.isfinite(budget) or budget <= 0:
         raise ValueError(f"the budget must be a positive number of seconds, got {budget}")
+    get_search(algorithm)  # an unknown search fails before Ray starts
     if use_ray:
         with ray_session(address, num_cpus, temp_dir) as ray:
             task = ray.remote(num_cpus=1)(plan_gap)
@@ -217,7 +123,7 @@ def plan_gaps(setup: str, gaps: Sequence[int], mode: str = "last", budget: float
     else:
         results = [plan_gap(setup, g, mode, budget, seed, algorithm) for g in chosen]
     if out_dir is not None:
-        from drystone.sim.episode import write_episode
+        from drystone.sim.episode_file import write_episode
 
         Path(out_dir).mkdir(parents=True, exist_ok=True)
         for r in results:
@@ -226,4 +132,4 @@ def plan_gaps(setup: str, gaps: Sequence[int], mode: str = "last", budget: float
     return results
 
 
-__all__ = ["MODES", "GapPlan", "check_gaps", "evaluate_checkpoint", "plan_gap", "plan_gaps"]
+__all__ = ["GapPlan", "check_gaps", "evaluate_checkpoint", "plan_gap", "plan_gaps"]

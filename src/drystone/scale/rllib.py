@@ -12,9 +12,10 @@ value head for PPO's GAE.  ``mappo`` wraps :class:`~drystone.envs.AssemblyParall
 ``ParallelPettingZooEnv``; each robot has its own module (``robot_0``, ``robot_1``), or one shared module
 with ``--shared``, each masked by its own robot's mask.
 
-:func:`evaluate_algorithm` measures success per gap the way ``drystone eval`` does (greedy: argmax of the
-masked logits, one episode per gap; stochastic: ``episodes`` samples per gap; every episode reset with
-``seed=0`` on its gap), so PPO and drystone's SAC can be compared (docs/scale.md).
+:func:`evaluate_algorithm` measures success per gap with the evaluation ``drystone eval`` uses
+(:func:`drystone.train.evaluation.evaluate_policy`; greedy: argmax of the masked logits, one episode per
+gap; stochastic: ``episodes`` samples per gap; every episode reset with ``seed=0`` on its gap), so PPO
+and drystone's SAC can be compared (docs/scale.md).
 """
 
 from __future__ import annotations
@@ -23,8 +24,9 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -32,6 +34,9 @@ from torch import nn
 
 from drystone.agents.distributions import masked_logits
 from drystone.scale._ray import RayNotInstalled, ray_session, require_ray
+
+if TYPE_CHECKING:
+    from drystone.train.rollout import PolicyAct
 
 try:  # importable without Ray (so that docs and doctests can walk the package); using it needs Ray
     from ray.rllib.algorithms.ppo import PPOConfig
@@ -288,7 +293,7 @@ def train_ppo(setup: str = "quick", iterations: int = 4, multi_agent: bool = Fal
     return RLlibRun("mappo" if multi_agent else "ppo", setup, seed, tuple(logs), success)
 
 
-def _act(module: Any, obs: dict[str, np.ndarray], greedy: bool, gen: torch.Generator) -> int:
+def _act(module: Any, obs: dict[str, np.ndarray], greedy: bool, gen: torch.Generator | None) -> int:
     batch = {Columns.OBS: {"observation": torch.as_tensor(obs["observation"])[None],
                            "action_mask": torch.as_tensor(obs["action_mask"])[None]}}
     with torch.no_grad():
@@ -298,9 +303,22 @@ def _act(module: Any, obs: dict[str, np.ndarray], greedy: bool, gen: torch.Gener
     return int(torch.multinomial(torch.softmax(logits, -1), 1, generator=gen))
 
 
+def module_act(modules: Sequence[Any]) -> PolicyAct:
+    """The policy act (:data:`drystone.train.rollout.PolicyAct`) of RLlib modules, one per agent (robot
+    ``i`` of the PettingZoo environment uses ``modules[i]``; the centralized environment, agent 0, uses
+    ``modules[0]``): it sees the environment's observation dict and returns an environment action, the
+    argmax of the masked logits in ``"greedy"`` mode, else a sample from them."""
+
+    def act(agent: int, obs: Any, mode: str, generator: torch.Generator | None) -> int:
+        return _act(modules[agent], obs, mode == "greedy", generator)
+
+    return act
+
+
 def evaluate_algorithm(algo: Any, setup: str, multi_agent: bool = False, shared: bool = False,
                        episodes: int = 10, seed: int = 0) -> dict[str, dict[int, float]]:
-    """Success rate per gap of a trained PPO, as ``drystone eval`` measures it.
+    """Success rate per gap of a trained PPO, as ``drystone eval`` measures it
+    (:func:`drystone.train.evaluation.evaluate_policy` with the modules' act).
 
     Every episode is reset with ``seed=0`` on its gap; greedy takes the argmax of the masked logits (one
     episode per gap), stochastic samples from them (``episodes`` per gap, one generator per gap seeded
@@ -313,42 +331,19 @@ def evaluate_algorithm(algo: Any, setup: str, multi_agent: bool = False, shared:
     from drystone.envs.central import AssemblyEnv
     from drystone.envs.parallel import AssemblyParallelEnv
     from drystone.envs.registration import make_config
-    from drystone.train.evaluation import gap_generator
+    from drystone.train.evaluation import evaluate_policy, seeded_generators, success_rates
 
     ec = make_config(setup)
     lo, hi = ec.layout.gaps  # type: ignore[attr-defined]
     env: Any = AssemblyParallelEnv(ec) if multi_agent else AssemblyEnv(ec)
     if multi_agent:
-        modules = {a: algo.get_module(SHARED_MODULE if shared else a) for a in env.possible_agents}
+        modules = [algo.get_module(SHARED_MODULE if shared else a) for a in env.possible_agents]
     else:
-        single = algo.get_module()
-    out: dict[str, dict[int, float]] = {}
-    for name, n in (("greedy", 1), ("stochastic", episodes)):
-        if n == 0:
-            continue
-        rates: dict[int, float] = {}
-        for g in range(lo, hi + 1):
-            gen = gap_generator(seed, g)
-            wins = 0
-            for _ in range(n):
-                if multi_agent:
-                    obs, _info = env.reset(seed=0, options={"gap": g})
-                    while True:
-                        acts = {a: _act(modules[a], obs[a], name == "greedy", gen) for a in env.possible_agents}
-                        obs, _r, terms, truncs, infos = env.step(acts)
-                        if any(terms.values()) or any(truncs.values()):
-                            wins += bool(infos[env.possible_agents[0]]["success"])
-                            break
-                else:
-                    o, info = env.reset(seed=0, options={"gap": g})
-                    while True:
-                        o, _r, term, trunc, info = env.step(_act(single, o, name == "greedy", gen))
-                        if term or trunc:
-                            wins += bool(info["success"])
-                            break
-            rates[g] = wins / n
-        out[name] = rates
-    return out
+        modules = [algo.get_module()]
+    stats = evaluate_policy(env, module_act(modules), list(range(lo, hi + 1)),
+                            {"greedy": 1, "stochastic": episodes}, seeded_generators(seed))
+    assert stats is not None  # nothing can stop it
+    return {policy: success_rates(per_gap) for policy, per_gap in stats.items()}
 
 
 # ---------------------------------------------------------------------------------------------- CLI

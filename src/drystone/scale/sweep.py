@@ -9,7 +9,7 @@ trial that raises is reported as ``failed`` with its error (also kept in ``ROOT/
 until the trial succeeds), never dropped.
 
 The summary (:func:`write_summary`) is ``ROOT/summary.md`` — the success table per gap bucket for the
-greedy and the stochastic policy (mean and min–max over seeds, :func:`~drystone.train.experiments.bucket_table`)
+greedy and the stochastic policy (mean and min–max over seeds, :func:`~drystone.train.tables.bucket_table`)
 and one status line per trial — and the same data in ``ROOT/summary.json``, both written atomically.
 On a cluster, ROOT must be a folder every node sees at the same path, and drystone installed on every node.
 """
@@ -25,7 +25,8 @@ from pathlib import Path
 from typing import Any
 
 from drystone.scale._ray import ray_session, require_ray
-from drystone.train.experiments import STATUS_NAME, RunSummary, Trial, bucket_table, collect
+from drystone.train.experiments import STATUS_NAME, RunSummary, Trial, collect
+from drystone.train.tables import bucket_table
 
 log = logging.getLogger(__name__)
 
@@ -280,7 +281,7 @@ def write_summary(root: Path, reports: Sequence[TrialReport]) -> SweepResult:
              (f"{len(reports)} trials ({len(reports) - n_failed} finished, {n_failed} not)."
              " Success rate of the last evaluation per gap bucket, mean (min–max) over seeds."), ""]
     for policy in ("greedy", "stochastic"):
-        lines += [f"## {policy.capitalize()} policy", "", bucket_table(mine, policy, presets), ""]
+        lines += [f"## {policy.capitalize()} policy", "", bucket_table(mine, presets, (policy,)), ""]
     lines += ["## Trials", "", "| trial | status | episodes | env steps | train time (s) | error |",
               "|---|---|---:|---:|---:|---|"]
     for r in reports:

@@ -18,21 +18,15 @@ from drystone.sim.episode import (
     Action,
     ActionKind,
     EpisodeFileError,
-    EpisodeOutcome,
-    EpisodeRecorder,
     EpisodeSpec,
-    Frame,
-    Outcome,
     Placement,
-    Replay,
+)
+from drystone.sim.episode_file import (
     dumps_episode,
-    episode_from_setup,
-    episode_from_structures,
     episode_to_dict,
     load_episode,
     loads_episode,
     parse_episode,
-    replay,
     write_episode,
 )
 from drystone.sim.fileio import (
@@ -54,6 +48,7 @@ from drystone.sim.physics import (
     StaticsSolver,
     Status,
 )
+from drystone.sim.recording import EpisodeRecorder, episode_from_setup, episode_from_structures
 from drystone.sim.shapes import BLOCK_NAMES, Shape, ShapeError, catalogue, make_shape, mirrored_name
 from drystone.sim.structure import (
     Element,
@@ -67,12 +62,12 @@ from drystone.sim.structure import (
 
 __all__ = [
     "BLOCK_NAMES", "EPISODE_FORMAT", "FORMAT", "Action", "ActionKind", "ContactForces", "Element",
-    "EpisodeFileError", "EpisodeOutcome", "EpisodeRecorder", "EpisodeSpec", "FailurePoint",
-    "FeasiblePlacements", "Frame", "Outcome", "Physics", "Placed", "Placement", "PlacementError",
-    "PlacementStatus", "Preview", "Replay", "Shape", "ShapeError", "StaticsModel", "StaticsResult", "StaticsSolver",
+    "EpisodeFileError", "EpisodeRecorder", "EpisodeSpec", "FailurePoint",
+    "FeasiblePlacements", "Physics", "Placed", "Placement", "PlacementError",
+    "PlacementStatus", "Preview", "Shape", "ShapeError", "StaticsModel", "StaticsResult", "StaticsSolver",
     "Status", "Structure", "StructureFileError", "StructureSpec", "build", "catalogue", "default_solver",
     "dumps_episode", "episode_from_setup", "episode_from_structures", "episode_to_dict",
     "feasible_placements", "load_episode", "loads_episode", "loads_structure", "make_shape",
-    "mirrored_name", "parse_episode", "parse_structure", "replay", "structure_to_dict", "verdict",
+    "mirrored_name", "parse_episode", "parse_structure", "structure_to_dict", "verdict",
     "write_episode"
 ]

@@ -14,7 +14,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -71,6 +71,56 @@ class Layout(Protocol):
     def sample(self, rng: np.random.Generator) -> Task:
         """A new task."""
         ...
+
+
+@runtime_checkable
+class GapLayout(Layout, Protocol):
+    """A layout whose tasks are indexed by a gap: ``gaps`` is the inclusive range, ``make(gap)`` the task."""
+
+    @property
+    def gaps(self) -> tuple[int, int]:
+        """Inclusive range ``(lo, hi)`` of the gaps, in side lengths."""
+        ...
+
+    def make(self, gap: int) -> Task:
+        """The task of gap ``gap``."""
+        ...
+
+
+@runtime_checkable
+class ObstacleLayout(Layout, Protocol):
+    """A layout that adds obstacle cells to its tasks (fixed ``cells`` and/or ``count`` random ones)."""
+
+    @property
+    def cells(self) -> tuple[Cell, ...]:
+        """Fixed obstacle cells."""
+        ...
+
+    @property
+    def count(self) -> int:
+        """Random obstacle cells per task."""
+        ...
+
+
+def gap_range(layout: Layout) -> tuple[int, int] | None:
+    """The inclusive gap range of a :class:`GapLayout`, ``None`` for a layout without gaps."""
+    return tuple(layout.gaps) if isinstance(layout, GapLayout) else None  # type: ignore[return-value]
+
+
+def make_gap(layout: Layout, gap: int) -> Task:
+    """The task of gap ``gap`` of a :class:`GapLayout`.
+
+    Raises:
+        ValueError: the layout has no gaps, or ``gap`` is outside its range.
+    """
+    if not isinstance(layout, GapLayout):
+        raise ValueError(f"the layout {type(layout).__name__} has no gaps to choose from; use a gap layout or give a task")
+    return layout.make(int(gap))
+
+
+def has_obstacles(layout: Layout) -> bool:
+    """True when the layout's tasks may carry obstacle cells (the grid encoders add a channel)."""
+    return isinstance(layout, ObstacleLayout) and bool(layout.count or layout.cells)
 
 
 def _check_gap(gap: int, gaps: tuple[int, int]) -> None:
@@ -349,5 +399,6 @@ def layout_from_json(text: str) -> FixedLayout:
 
 __all__ = [
     "KNOWN_RECIPES", "CenteredGap", "FixedLayout", "Layout", "MultiGap", "Obstacles", "RandomGap",
-    "RandomTargets", "Recipe", "Task", "layout_from_json", "wide_cells",
+    "GapLayout", "ObstacleLayout", "RandomTargets", "Recipe", "Task", "gap_range", "has_obstacles", "layout_from_json",
+    "make_gap", "wide_cells",
 ]

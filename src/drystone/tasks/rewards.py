@@ -10,7 +10,7 @@ both ``o`` and ``o + 3``.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Literal, Protocol
 
 import numpy as np
@@ -55,6 +55,8 @@ class ModularReward:
         opposite_sides: weight per orientation pair touched on both sides (0).
         place: cost of a place action (−0.2).
         stay: cost of a stay action (−0.3; the thesis code's example used −0.1).
+
+    A training run sets them with ``--set reward.NAME=VALUE`` (:class:`drystone.train.config.TrainConfig`).
     """
 
     success: float = 5.0
@@ -81,6 +83,9 @@ class ModularReward:
             r += self.opposite_sides * float(both.sum())
         return float(r)
 
+
+REWARD_WEIGHTS: tuple[str, ...] = tuple(f.name for f in fields(ModularReward))
+"""The names of :class:`ModularReward`'s weights (``drystone train --set reward.NAME=VALUE``)."""
 
 Aggregation = Literal["mean", "sum", "individual"]
 

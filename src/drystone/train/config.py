@@ -1,23 +1,28 @@
 """The frozen training configuration and ``key=value`` overrides.
 
 A :class:`TrainConfig` holds the environment choice, the training loop's budget and schedule, a
-:class:`~drystone.agents.config.NetworkConfig` (``net``) and a
-:class:`~drystone.agents.config.LearnerConfig` (``learner``).  Overrides name a field of any of the
-three, bare (``lr=3e-4``, ``channels=16``, ``episodes=200``: names are unique across them) or dotted
-(``learner.lr=3e-4``).  Values are parsed by the field's type: numbers, ``true``/``false``, ``none`` for
-optional fields, one of the allowed words for choices, ``lo,hi`` for ranges.
+:class:`~drystone.agents.config.NetworkConfig` (``net``), a
+:class:`~drystone.agents.config.LearnerConfig` (``learner``) and the weights of the
+:class:`~drystone.tasks.rewards.ModularReward` (``reward``).  Overrides name a field of the
+configuration, of ``net`` or of ``learner``, bare (``lr=3e-4``, ``channels=16``, ``episodes=200``:
+names are unique across them) or dotted (``learner.lr=3e-4``); reward weights are always dotted
+(``reward.success=10``, ``reward.place=-0.1``).  Values are parsed by the field's type: numbers,
+``true``/``false``, ``none`` for optional fields, one of the allowed words for choices, ``lo,hi`` for
+ranges.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 import types
 import typing
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, Literal
 
 from drystone.agents.config import LearnerConfig, NetworkConfig
+from drystone.tasks.rewards import REWARD_WEIGHTS, ModularReward
 
 
 class ConfigError(ValueError):
@@ -31,8 +36,10 @@ class TrainConfig:
     Attributes:
         preset: name of the preset this configuration came from (informational).
         setup: environment setup, a key of :data:`drystone.envs.SETUPS` (``quick``, ``exp5.1``, …).
-        encoder: observation: ``"od"``/``"oi"`` grids (CNN agents) or ``"graph"`` (GNN agent).
-        algo: ``"sac"`` (thesis Alg. 8) or ``"a2c"`` (Alg. 6).
+        encoder: observation: a registered grid encoder (``"od"``, ``"oi"`` or one added with
+            :func:`drystone.encoders.register_encoder`; CNN agents) or ``"graph"`` (GNN agent).
+        algo: ``"sac"`` (thesis Alg. 8), ``"a2c"`` (Alg. 6) or ``"exit"`` (expert iteration with the
+            planner, :mod:`drystone.train.exit`; centralized).
         training: ``"central"`` (one supervisor, the Gymnasium env) or ``"decentral"`` (independent
             agents with their own networks and buffers, the PettingZoo env; thesis Fig. 18b).
         reward_sharing: decentralized reward: ``"shared"`` (every agent gets the aggregate) or
@@ -66,18 +73,30 @@ class TrainConfig:
         bc_weight: after every reinforcement-learning update, one more actor step on
             ``bc_weight · (cross-entropy on a mini-batch of demonstrations)`` (0: none; needs demos):
             keeps a cloned actor near the plans while SAC's critics are still untrained.
+        exit_rollouts: expert iteration: apprentice episodes per iteration.
+        exit_updates: expert iteration: gradient steps per iteration.
+        exit_label_budget: expert iteration: planner seconds per labelled state.
+        exit_seed_budget: expert iteration: planner seconds for the empty task of each gap (the first
+            labels, ``exit_seed_plans``).
+        exit_label_algo: expert iteration: the planner's search (a registered name, e.g. ``portfolio``).
+        exit_dataset: expert iteration: most labelled states kept (the oldest are dropped).
+        exit_value_coef: expert iteration: weight of the value loss.
+        exit_seed_plans: expert iteration: label the empty task of every gap before the first iteration.
         seed: seed of everything (network initialisation, episodes, actions, sampling).
         threads: torch intra-op threads.
         device: ``"auto"`` (CUDA when available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``
             (replay buffers, acting's sampling and the environments stay on the CPU).
         net: network sizes.
         learner: algorithm hyper-parameters.
+        reward: the environment's reward weights (default thesis Table 8; ``reward.NAME=VALUE``); it
+            replaces the setup's reward function, as ``encoder`` and ``timeout_is_failure`` replace the
+            setup's choices.
     """
 
     preset: str = "custom"
     setup: str = "quick"
-    encoder: Literal["od", "oi", "graph"] = "oi"
-    algo: Literal["sac", "a2c"] = "sac"
+    encoder: str = "oi"
+    algo: Literal["sac", "a2c", "exit"] = "sac"
     training: Literal["central", "decentral"] = "central"
     reward_sharing: Literal["shared", "individual"] = "shared"
     shared_aggregation: Literal["mean", "sum"] = "mean"
@@ -101,24 +120,59 @@ class TrainConfig:
     demo_seeds: int = 1
     bc_updates: int = 500
     bc_weight: float = 0.0
+    exit_rollouts: int = 8
+    exit_updates: int = 100
+    exit_label_budget: float = 2.0
+    exit_seed_budget: float = 60.0
+    exit_label_algo: str = "portfolio"
+    exit_dataset: int = 20_000
+    exit_value_coef: float = 0.5
+    exit_seed_plans: bool = True
     seed: int = 0
     threads: int = 2
     device: str = "auto"
     net: NetworkConfig = field(default_factory=NetworkConfig)
     learner: LearnerConfig = field(default_factory=LearnerConfig)
+    reward: ModularReward = field(default_factory=ModularReward)
 
     def __post_init__(self) -> None:
+        from drystone.encoders.registry import ENCODERS
         from drystone.envs.registration import SETUPS
 
         if self.setup not in SETUPS:
             raise ConfigError(f"unknown setup {self.setup!r}; known: {', '.join(SETUPS)}")
-        for name, options in (("encoder", ("od", "oi", "graph")), ("algo", ("sac", "a2c")),
+        if self.encoder not in ENCODERS and self.encoder != "graph":
+            known = ["od", "oi", "graph", *(n for n in ENCODERS if n not in ("od", "oi"))]
+            raise ConfigError(f"encoder must be one of {', '.join(known)}; got {self.encoder!r} "
+                              "(drystone.encoders.register_encoder adds a grid encoder)")
+        for name, options in (("algo", ("sac", "a2c", "exit")),
                               ("training", ("central", "decentral")), ("reward_sharing", ("shared", "individual")),
                               ("shared_aggregation", ("mean", "sum")), ("demos", ("none", "buffer", "bc", "both"))):
             if getattr(self, name) not in options:
                 raise ConfigError(f"{name} must be one of {', '.join(options)}; got {getattr(self, name)!r}")
-        if self.encoder == "graph" and self.algo != "sac":
-            raise ConfigError("the graph encoder works with algo=sac only")
+        if self.encoder == "graph" and self.algo == "a2c":
+            raise ConfigError("the graph encoder works with algo=sac or algo=exit only")
+        if self.algo == "exit":
+            if self.training != "central":
+                raise ConfigError("algo=exit trains a centralized policy: set training=central")
+            if self.demos != "none":
+                raise ConfigError("algo=exit labels its own states with the planner: set demos=none")
+            for name in ("exit_rollouts", "exit_dataset"):
+                if getattr(self, name) < 1:
+                    raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+            if self.exit_updates < 0:
+                raise ConfigError(f"exit_updates must be >= 0, got {self.exit_updates}")
+            for name in ("exit_label_budget", "exit_seed_budget"):
+                v = getattr(self, name)
+                if not (v > 0 and math.isfinite(v)):
+                    raise ConfigError(f"{name} must be a positive number of seconds, got {v}")
+            if not (self.exit_value_coef >= 0 and math.isfinite(self.exit_value_coef)):
+                raise ConfigError(f"exit_value_coef must be >= 0, got {self.exit_value_coef}")
+            from drystone.plan.registry import SEARCHES
+
+            if self.exit_label_algo not in SEARCHES:
+                raise ConfigError(f"exit_label_algo must be a registered search ({', '.join(SEARCHES)}); "
+                                  f"got {self.exit_label_algo!r}")
         for name in ("episodes", "buffer_size", "eval_greedy_episodes", "log_every", "checkpoint_every", "threads"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -128,16 +182,36 @@ class TrainConfig:
         if not (self.device in ("auto", "cpu", "cuda") or (self.device.startswith("cuda:")
                                                              and self.device[5:].isdigit())):
             raise ConfigError(f"device must be auto, cpu, cuda or cuda:N, got {self.device!r}")
+        if self.seed < 0:
+            raise ConfigError(f"seed must be >= 0, got {self.seed}")
+        for section in (self.learner, self.net):
+            for f in fields(section):
+                v = getattr(section, f.name)
+                if isinstance(v, float) and not math.isfinite(v):
+                    raise ConfigError(f"{f.name} must be a finite number, got {v}")
+        for name in ("lr", "lr_alpha", "tau", "policy_lr_ratio"):
+            if not getattr(self.learner, name) > 0:
+                raise ConfigError(f"{name} must be > 0, got {getattr(self.learner, name)}")
+        if not 0.0 <= self.learner.gamma <= 1.0:
+            raise ConfigError(f"gamma must be in [0, 1], got {self.learner.gamma}")
+        if self.learner.batch_size < 1:
+            raise ConfigError(f"batch_size must be >= 1, got {self.learner.batch_size}")
         if self.updates_per_step < 0:
             raise ConfigError(f"updates_per_step must be >= 0, got {self.updates_per_step}")
         for name in ("gaps", "demo_gaps"):
             g = getattr(self, name)
             if g is not None and (len(g) != 2 or not 1 <= g[0] <= g[1]):
                 raise ConfigError(f"{name} must be lo,hi with 1 <= lo <= hi, got {g}")
+        if not isinstance(self.reward, ModularReward):
+            raise ConfigError(f"reward must be a ModularReward (set its weights with reward.NAME=VALUE), "
+                              f"got {type(self.reward).__name__}")
+        for name in REWARD_WEIGHTS:
+            if not math.isfinite(getattr(self.reward, name)):
+                raise ConfigError(f"reward.{name} must be a finite number, got {getattr(self.reward, name)}")
         if self.demos != "none":
             if self.training != "central" or self.encoder == "graph":
                 raise ConfigError("demos need a centralized learner with a grid encoder (training=central, "
-                                  "encoder=od or oi)")
+                                  "encoder=od, oi or another registered grid encoder, not graph)")
             if self.demo_budget <= 0 or self.demo_seeds < 1 or self.bc_updates < 0 or self.bc_weight < 0:
                 raise ConfigError("demo_budget must be > 0, demo_seeds >= 1, bc_updates >= 0 and bc_weight >= 0")
         elif self.bc_weight != 0:
@@ -145,10 +219,13 @@ class TrainConfig:
 
     def torch_device(self) -> str:
         """The device to train on (``"auto"`` resolved)."""
-        if self.device == "auto":
-            import torch
+        import torch
 
+        if self.device == "auto":
             return "cuda" if torch.cuda.is_available() else "cpu"
+        if self.device.startswith("cuda") and not torch.cuda.is_available():
+            raise ConfigError(f"device={self.device} but this torch has no usable CUDA device (the CPU wheel, or no "
+                              "GPU); use device=cpu or device=auto")
         return self.device
 
     @property
@@ -157,20 +234,22 @@ class TrainConfig:
         return max(self.learner.batch_size, self.learning_starts or 0)
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-able dict (nested for ``net`` and ``learner``)."""
+        """A JSON-able dict (nested for ``net``, ``learner`` and ``reward``)."""
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
-        """Inverse of :meth:`to_dict` (unknown keys are an error)."""
+        """Inverse of :meth:`to_dict` (unknown keys are an error; a dict without ``reward``, as
+        written before reward weights were settable, gets Table 8's weights)."""
         d = dict(d)
         net = _build(NetworkConfig, d.pop("net", {}), "net.")
         learner = _build(LearnerConfig, d.pop("learner", {}), "learner.")
+        reward = _build(ModularReward, d.pop("reward", {}), "reward.")
         for name in ("gaps", "demo_gaps"):
             if d.get(name) is not None:
                 d[name] = tuple(d[name])
         cfg: TrainConfig = _build(cls, d, "")
-        return replace(cfg, net=net, learner=learner)
+        return replace(cfg, net=net, learner=learner, reward=reward)
 
     def with_overrides(self, overrides: typing.Iterable[str]) -> TrainConfig:
         """A copy with ``key=value`` overrides applied (module docstring).
@@ -199,11 +278,14 @@ def _build(cls: type[Any], d: dict[str, Any], prefix: str) -> Any:
         raise ConfigError(str(exc)) from exc
 
 
-_SECTIONS = {"net": NetworkConfig, "learner": LearnerConfig}
+_SECTIONS: dict[str, type[Any]] = {"net": NetworkConfig, "learner": LearnerConfig, "reward": ModularReward}
+_DOTTED_ONLY = ("reward",)
+"""Sections whose keys must be written with their prefix (``reward.success``, never ``success``)."""
 
 
 def known_keys() -> dict[str, str]:
-    """Every override key and its section (``""``, ``"net"`` or ``"learner"``)."""
+    """Every override key and its section (``""``, ``"net"``, ``"learner"`` or ``"reward"``; the
+    keys of ``"reward"`` are written with their prefix only: ``reward.success``)."""
     out = {f.name: "" for f in fields(TrainConfig) if f.name not in _SECTIONS}
     for section, cls in _SECTIONS.items():
         for f in fields(cls):
@@ -217,9 +299,14 @@ def _set(cfg: TrainConfig, key: str, value: str) -> TrainConfig:
     keys = known_keys()
     section, _, name = key.rpartition(".")
     if section and section not in _SECTIONS:
-        raise ConfigError(f"unknown section {section!r} in {key!r}; use net.KEY, learner.KEY or a bare KEY")
+        raise ConfigError(f"unknown section {section!r} in {key!r}; use net.KEY, learner.KEY, reward.NAME "
+                          "or a bare KEY")
+    if section == "reward" and name not in REWARD_WEIGHTS:
+        raise ConfigError(f"unknown reward weight {name!r} in {key!r}; known: {', '.join(REWARD_WEIGHTS)}")
+    if not section and keys.get(name) in _DOTTED_ONLY:
+        raise ConfigError(f"{key!r} is a reward weight: write {keys[name]}.{key}={value}")
     if name not in keys or (section and keys[name] != section):
-        candidates = list(keys) + [f"{s}.{k}" for k, s in keys.items() if s]
+        candidates = [k for k, s in keys.items() if s not in _DOTTED_ONLY] + [f"{s}.{k}" for k, s in keys.items() if s]
         close = difflib.get_close_matches(key, candidates, n=1)
         hint = f"; did you mean {close[0]!r}?" if close else "; see `drystone train --list-keys`"
         raise ConfigError(f"unknown key {key!r}{hint}")

@@ -9,21 +9,23 @@ from typing import Any
 import numpy as np
 
 from drystone.agents.codecs import GraphArrays, GraphCodec, GridCodec, GridObservation, grid_channel_scale
-from drystone.envs.actions import ActionSet
 from drystone.envs.central import AssemblyEnv
-from drystone.envs.core import BuildState, EnvConfig
+from drystone.envs.core import EnvConfig
 from drystone.envs.parallel import AssemblyParallelEnv
 from drystone.envs.registration import make_config
+from drystone.game import ActionSet, BuildState
 from drystone.train.config import ConfigError, TrainConfig
 
 Observation = GridObservation | GraphArrays
 
 
 def env_config(cfg: TrainConfig) -> EnvConfig:
-    """The environment configuration of a run: the setup with the run's overrides."""
+    """The environment configuration of a run: the setup with the run's overrides (encoder, step limit,
+    timeout rule, gap range and the reward weights ``cfg.reward``)."""
     changes: dict[str, Any] = {
         "encoder": "none" if cfg.encoder == "graph" else cfg.encoder,
         "timeout_is_failure": cfg.timeout_is_failure,
+        "reward": cfg.reward,
     }
     if cfg.max_blocks is not None:
         changes["max_blocks"] = cfg.max_blocks
@@ -70,7 +72,8 @@ class Observer:
 
     @classmethod
     def for_env(cls, env: AssemblyEnv | AssemblyParallelEnv, encoder: str) -> Observer:
-        """The observer of ``env`` for ``encoder`` (``"od"``, ``"oi"`` or ``"graph"``)."""
+        """The observer of ``env`` for ``encoder`` (``"graph"``, or a grid encoder's name: ``"od"``,
+        ``"oi"`` or a registered one, whose grids ``env`` already produces)."""
         aset = env.action_set
         if encoder == "graph":
             return cls(aset, GraphCodec(aset))

@@ -4,9 +4,9 @@ A *trial* is one preset, one seed and optional ``key=value`` overrides; it train
 directory ``ROOT/PRESET/seedN`` (the layout ``drystone sweep`` and ``docs/figures/run_learning.py``
 share). :func:`run_trial` starts a trial, resumes it from its checkpoint when one exists, and returns
 at once when it is already finished, so a killed grid is continued by running it again.
-:func:`collect` reads the run directories back (``config.json``, ``eval.csv``, ``episodes.csv``) and
-:func:`bucket_table` turns them into the results table (mean and spread over seeds of the final
-greedy and stochastic success per gap bucket).
+:func:`collect` reads the run directories back (``config.json``, ``eval.csv``, ``episodes.csv``), and
+:func:`drystone.train.tables.bucket_table` turns them into the results table (mean and spread over seeds
+of the final greedy and stochastic success per gap bucket).
 
 Nothing here imports torch until a trial runs.
 """
@@ -16,16 +16,17 @@ from __future__ import annotations
 import json
 import math
 import re
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from drystone.sim.atomic import write_atomic
+from drystone.tasks.buckets import GAP_BUCKETS
 from drystone.train.records import read_csv
 
-BUCKETS = ("1-4", "5-7", "8-10", "11-19")
-"""Gap buckets of the thesis (easy, hard, extreme, and exp 5.3's 11–19), as written in ``eval.csv``."""
 STATUS_NAME = "status.json"
+"""A trial's outcome in its run directory (:func:`run_trial`)."""
 
 
 @dataclass(frozen=True)
@@ -130,7 +131,7 @@ def run_trial(trial: Trial, root: Path | str, tensorboard: bool = True,
         trial: what to train.
         root: the grid's directory.
         tensorboard: write TensorBoard events as well as the CSV logs.
-        callback: called with the :class:`~drystone.train.loop.Trainer` after every episode.
+        callback: called with the :class:`~drystone.train.trainer.Trainer` after every episode.
         should_stop: polled after every episode; ``True`` ends the run with a checkpoint
             (status ``"interrupted"``).
 
@@ -141,9 +142,10 @@ def run_trial(trial: Trial, root: Path | str, tensorboard: bool = True,
         drystone.train.config.ConfigError: the preset or an override is invalid, or the directory
             holds a run of another preset.
     """
+    from drystone.train.checkpoints import CHECKPOINT_NAME
     from drystone.train.config import ConfigError
-    from drystone.train.loop import CHECKPOINT_NAME, Trainer
     from drystone.train.presets import get_preset
+    from drystone.train.trainer import Trainer
 
     out = Path(root) / trial.label / f"seed{trial.seed}"
     status_path = out / STATUS_NAME
@@ -185,9 +187,7 @@ def _outcome_from(trial: Trial, out: Path, rec: dict[str, Any], status: str) -> 
 
 def _write_json_atomic(path: Path, obj: Any) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=1) + "\n", encoding="utf-8")
-    tmp.replace(path)
+    write_atomic(path, json.dumps(obj, indent=1) + "\n")
 
 
 # ------------------------------------------------------------------------------------------ summaries
@@ -205,6 +205,8 @@ class RunSummary:
         wall_s: training time (s) of the last episode row.
         greedy, stochastic: last evaluation's success rate per bucket and per gap (keys as in
             ``eval.csv``: ``"1-4"``, ``"3"``, …).
+
+    It is a :class:`drystone.train.tables.TableRun` (a row of the results table).
     """
 
     preset: str
@@ -217,6 +219,18 @@ class RunSummary:
     wall_s: float
     greedy: dict[str, float]
     stochastic: dict[str, float]
+
+    def gap_rates(self, policy: str) -> Mapping[int, float]:
+        """Gap → last evaluation's success rate of ``policy`` (``"greedy"`` or ``"stochastic"``); the
+        bucket entries are left out.
+
+        Raises:
+            ValueError: another policy name.
+        """
+        if policy not in ("greedy", "stochastic"):
+            raise ValueError(f"policy must be 'greedy' or 'stochastic', got {policy!r}")
+        rates: dict[str, float] = getattr(self, policy)
+        return {int(k): v for k, v in rates.items() if k.isdigit()}
 
 
 def read_run(out_dir: Path | str) -> RunSummary | None:
@@ -256,43 +270,6 @@ def collect(root: Path | str) -> list[RunSummary]:
     return sorted((r for r in runs if r is not None), key=lambda r: (r.label, r.seed))
 
 
-def _mean_spread(values: list[float]) -> tuple[float, float, float]:
-    return sum(values) / len(values), min(values), max(values)
-
-
-def bucket_table(runs: Iterable[RunSummary], policy: str = "greedy", labels: Sequence[str] | None = None) -> str:
-    """A Markdown table: per run label (preset or preset+tag), the mean (min–max over seeds) final
-    success rate per gap bucket.
-
-    Args:
-        runs: summaries from :func:`collect`.
-        policy: ``"greedy"`` or ``"stochastic"``.
-        labels: rows in this order (default: every label present, sorted).
-
-    Buckets the preset's task does not have are shown as "—".
-    """
-    runs = list(runs)
-    order = list(labels) if labels is not None else sorted({r.label for r in runs})
-    head = "| run | seeds | env steps | train time (min) | " + " | ".join(f"gaps {b}" for b in BUCKETS) + " |"
-    lines = [head, "|---|---:|---:|---:|" + "---:|" * len(BUCKETS)]
-    for label in order:
-        mine = [r for r in runs if r.label == label]
-        if not mine:
-            continue
-        cells = []
-        for b in BUCKETS:
-            vals = [getattr(r, policy)[b] for r in mine if b in getattr(r, policy)]
-            if not vals:
-                cells.append("—")
-                continue
-            m, lo, hi = _mean_spread(vals)
-            cells.append(f"{100 * m:.0f} %" + (f" ({100 * lo:.0f}–{100 * hi:.0f})" if len(vals) > 1 else ""))
-        steps = _mean_spread([float(r.env_steps) for r in mine])[0]
-        wall = _mean_spread([r.wall_s / 60.0 for r in mine])[0]
-        lines.append(f"| {label} | {len(mine)} | {steps:,.0f} | {wall:.1f} | " + " | ".join(cells) + " |")
-    return "\n".join(lines).replace(",", " ")
-
-
 def curves(out_dir: Path | str, buckets: bool = True) -> dict[str, tuple[list[int], list[float]]]:
     """Training success curves of one run from ``episodes.csv``: per bucket (mean of its gaps' EMA,
     facts §6.4) or per gap, as ``{name: (episodes, success)}``; ``math.nan``-free."""
@@ -302,11 +279,10 @@ def curves(out_dir: Path | str, buckets: bool = True) -> dict[str, tuple[list[in
     gaps = sorted(int(k.removeprefix("success_ema_gap")) for k in rows[0] if k.startswith("success_ema_gap"))
     groups: dict[str, list[int]] = {}
     if buckets:
-        for b in BUCKETS:
-            lo, hi = (int(x) for x in b.split("-"))
-            inside = [g for g in gaps if lo <= g <= hi]
+        for bucket in GAP_BUCKETS:
+            inside = [g for g in gaps if bucket.holds(g)]
             if inside:
-                groups[b] = inside
+                groups[bucket.key] = inside
     else:
         groups = {str(g): [g] for g in gaps}
     x = [int(r["episode"]) for r in rows]
@@ -317,5 +293,5 @@ def curves(out_dir: Path | str, buckets: bool = True) -> dict[str, tuple[list[in
     return out
 
 
-__all__ = ["BUCKETS", "RunSummary", "Trial", "TrialOutcome", "bucket_table", "collect", "curves", "grid",
-           "parse_seeds", "read_run", "run_trial"]
+__all__ = ["STATUS_NAME", "RunSummary", "Trial", "TrialOutcome", "collect", "curves", "grid", "parse_seeds",
+           "read_run", "run_trial"]

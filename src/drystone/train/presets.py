@@ -69,11 +69,17 @@ TABLE7 = replace(TABLE4, batch_size=256, epsilon=0.03)
 @_preset("quick-sac")
 def quick_sac() -> TrainConfig:
     """The ``quick`` task (hexagons, gaps 1–2, 10×8) with a small SAC: greedy success on both gaps within
-    about 300 episodes (~30 s on 2 CPU cores; tests/test_train.py's slow test)."""
+    500 episodes on 10 of 10 seeds (~1 min each on 2 CPU cores; tests/test_train.py's slow test).
+
+    Target entropy 0.5 nats instead of the thesis's 1.8: with one block type the states of this task
+    have few legal actions, and 1.8 nats keeps the policy near uniform over them, so the greedy policy
+    flips from one evaluation to the next (greedy success 1.0 on 2 of 4 seeds at episode 500 with 1.8,
+    10 of 10 with 0.5; docs/results.md, "Quick tasks").
+    """
     return TrainConfig(setup="quick", encoder="oi", algo="sac", episodes=600, buffer_size=5_000, eval_every=50,
                        eval_episodes=5, log_every=50, checkpoint_every=100,
                        net=NetworkConfig(channels=16, conv_layers=1, fc_layers=2, fc_width=64),
-                       learner=LearnerConfig(batch_size=64, lr=1e-3, tau=0.01))
+                       learner=LearnerConfig(batch_size=64, lr=1e-3, tau=0.01, target_entropy=0.5))
 
 
 @_preset("quick-a2c")
@@ -231,6 +237,54 @@ def exp53_a2c_cpu() -> TrainConfig:
     about half as much here); for the same number of updates use ``--set total_steps=10000``.
     """
     return replace(exp53_sac_cpu(), algo="a2c", episodes=100_000, total_steps=24_000)
+
+
+# ------------------------------------------------------------------------------ expert iteration
+# The apprentice's networks are the -cpu presets' actor (and an A2C-like value network); the labels come
+# from the planner (drystone.train.exit).  Budgets are stated in each docstring.
+
+EXIT_LEARNER = LearnerConfig(batch_size=64, lr=1e-3, weight_decay=1e-5, max_grad_norm=5.0)
+
+
+@_preset("quick-exit")
+def quick_exit() -> TrainConfig:
+    """The ``quick`` task with expert iteration: 8 iterations of 8 sampled episodes, each visited state
+    labelled by the planner, 100 gradient steps per iteration (well under a minute on 2 CPU cores)."""
+    return replace(quick_sac(), algo="exit", episodes=64, eval_every=16, checkpoint_every=32,
+                   exit_rollouts=8, exit_updates=100, exit_label_budget=1.0, learner=EXIT_LEARNER)
+
+
+@_preset("exp5.3-exit")
+def exp53_exit() -> TrainConfig:
+    """Exp 5.3 (30 × 20, μ 0.7, gaps 1–19) with expert iteration on 2 CPU cores: the -cpu actor (16
+    channels, 3+1 convs, 2×64 FC), 16 sampled episodes per iteration, 200 gradient steps, planner labels
+    of 3 s per new state; 480 episodes (30 iterations)."""
+    base = exp53_sac_cpu()
+    return replace(base, algo="exit", episodes=480, total_steps=None, eval_every=96, eval_episodes=5,
+                   checkpoint_every=96, exit_rollouts=16, exit_updates=300, exit_label_budget=5.0,
+                   learner=EXIT_LEARNER, net=replace(base.net, dueling=False))
+
+
+@_preset("exp5.1-exit")
+def exp51_exit() -> TrainConfig:
+    """Exp 5.1 (20 × 15, μ 0.5, gaps 1–10) with expert iteration on 2 CPU cores: the -cpu actor (16
+    channels, 2+1 convs, 2×64 FC), 16 sampled episodes per iteration, 200 gradient steps, planner labels
+    of 3 s per new state; 320 episodes (20 iterations)."""
+    base = exp51_oi_cpu()
+    return replace(base, algo="exit", episodes=320, total_steps=None, eval_every=64, eval_episodes=5,
+                   checkpoint_every=64, exit_rollouts=16, exit_updates=200, exit_label_budget=3.0,
+                   learner=EXIT_LEARNER, net=replace(base.net, dueling=False))
+
+
+@_preset("exp5.2-exit")
+def exp52_exit() -> TrainConfig:
+    """Exp 5.2 (15 × 15, hexagons, any support, collision removal) with expert iteration on 2 CPU cores:
+    the -cpu actor over the "any support" action set, 16 sampled episodes per iteration, 200 gradient
+    steps, planner labels of 3 s per new state; 320 episodes (20 iterations)."""
+    base = exp52_central_cpu()
+    return replace(base, algo="exit", episodes=320, total_steps=None, eval_every=64, eval_episodes=5,
+                   checkpoint_every=64, exit_rollouts=16, exit_updates=200, exit_label_budget=3.0,
+                   learner=EXIT_LEARNER, net=replace(base.net, dueling=False))
 
 
 __all__ = ["PRESETS", "describe", "get_preset"]

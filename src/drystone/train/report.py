@@ -2,9 +2,10 @@
 
 :func:`condense` reads the run directories (``config.json``, ``eval.csv``, ``episodes.csv``,
 ``train.csv``, ``pretrain.csv``) into a dict of final per-gap evaluations and down-sampled curves (a
-few hundred kB for dozens of runs); :func:`table` and :func:`draw` work from that dict only, so the
-figures of ``docs/results.md`` can be redrawn without the runs (``docs/figures/make_learning_figures.py``)
-and ``drystone sweep`` draws the same ones for its own root.
+few hundred kB for dozens of runs); :func:`write_tables` (through :func:`drystone.train.tables.bucket_table`)
+and :func:`draw` work from that dict only, so the figures of ``docs/results.md`` can be redrawn without
+the runs (``docs/figures/make_learning_figures.py``) and ``drystone sweep`` draws the same ones for its
+own root.
 """
 
 from __future__ import annotations
@@ -14,6 +15,10 @@ import os
 import platform
 from pathlib import Path
 from typing import Any
+
+from drystone.sim.atomic import write_atomic
+from drystone.tasks.buckets import GAP_BUCKETS
+from drystone.train.tables import RunRates, bucket_table
 
 CURVE_POINTS = 120
 METRICS = ("reward", "v_target", "v_target_no_entropy", "policy_entropy", "alpha", "q_0", "value")
@@ -96,38 +101,6 @@ def counts(runs: list[dict[str, Any]], policy: str, key: str = "final") -> dict[
     return {g: (a, b) for g, (a, b) in out.items()}
 
 
-BUCKETS = ((1, 4), (5, 7), (8, 10), (11, 19))
-
-
-def table(runs: list[dict[str, Any]], labels: list[str], key: str = "final") -> str:
-    """Markdown: per label, greedy and stochastic success per bucket (mean over seeds, min–max)."""
-    head = ("| run | seeds | env steps | train min | greedy " + " | greedy ".join(f"{a}–{b}" for a, b in BUCKETS)
-            + " | stoch. " + " | stoch. ".join(f"{a}–{b}" for a, b in BUCKETS) + " |")
-    lines = [head, "|---|---:|---:|---:|" + "---:|" * (2 * len(BUCKETS))]
-    for label in labels:
-        mine = [r for r in runs if r["label"] == label]
-        if not mine:
-            continue
-        cells = []
-        for policy in ("greedy", "stochastic"):
-            for lo, hi in BUCKETS:
-                per_seed = []
-                for r in mine:
-                    vals = [rate for g, (rate, _) in r[key].get(policy, {}).items() if lo <= int(g) <= hi]
-                    if vals:
-                        per_seed.append(sum(vals) / len(vals))
-                if not per_seed:
-                    cells.append("—")
-                else:
-                    m = 100 * sum(per_seed) / len(per_seed)
-                    spread = f" ({100 * min(per_seed):.0f}–{100 * max(per_seed):.0f})" if len(per_seed) > 1 else ""
-                    cells.append(f"{m:.0f} %{spread}")
-        steps = sum(r["env_steps"] for r in mine) / len(mine)
-        wall = sum(r["wall_s"] for r in mine) / len(mine) / 60
-        lines.append(f"| {label} | {len(mine)} | {steps:.0f} | {wall:.1f} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
 def bucket_curves(run: dict[str, Any], lo: int, hi: int) -> tuple[list[float], list[float]] | None:
     """Mean training-success EMA of the gaps in ``[lo, hi]`` against environment steps."""
     members = [v for g, v in run["curves"].items() if lo <= int(g) <= hi]
@@ -186,14 +159,14 @@ def draw(data: dict[str, Any], out: Path, groups: dict[str, tuple[str, list[str]
     # thesis Fig. 38 / 25-style curves: training success per bucket against steps
     for name, (_, labels) in groups.items():
         panels: dict[str, dict[str, list[Any]]] = {}
-        for lo, hi in BUCKETS:
+        for bucket in GAP_BUCKETS:
             per: dict[str, list[Any]] = {}
             for lb in labels:
-                cs = [c for r in runs if r["label"] == lb if (c := bucket_curves(r, lo, hi)) is not None]
+                cs = [c for r in runs if r["label"] == lb if (c := bucket_curves(r, bucket.lo, bucket.hi)) is not None]
                 if cs:
                     per[short(lb)] = cs
             if per:
-                panels[f"training success, gaps {lo}–{hi}"] = per
+                panels[f"training success, gaps {bucket.span}"] = per
         if panels:
             made.append(plot_metric_curves(panels, out / f"curves-{name}.png", ylabel="success (EMA)",
                                            ylim=(0, 1), size=(300 * len(panels) + 100, 320)))
@@ -217,8 +190,6 @@ def draw(data: dict[str, Any], out: Path, groups: dict[str, tuple[str, list[str]
     return made
 
 
-
-
 def _ranges(gaps: list[int]) -> str:
     """``[1, 2, 3, 7]`` → ``"1–3, 7"``."""
     spans: list[tuple[int, int]] = []
@@ -230,16 +201,28 @@ def _ranges(gaps: list[int]) -> str:
     return ", ".join(f"{a}" if a == b else f"{a}–{b}" for a, b in spans)
 
 
+def run_rates(run: dict[str, Any], key: str = "final") -> RunRates:
+    """One condensed run (an entry of :func:`condense`'s ``"runs"``) as a row of
+    :func:`drystone.train.tables.bucket_table`: its ``key`` evaluation (``"final"``, or ``"before_rl"``
+    for the cloned policy at episode 0)."""
+    rates = {policy: {int(g): float(rate) for g, (rate, _) in per_gap.items()}
+             for policy, per_gap in run[key].items()}
+    return RunRates(run["label"], run["env_steps"], run["wall_s"], rates)
+
+
 def write_tables(data: dict[str, Any], path: Path) -> Path:
-    """A Markdown file with :func:`table` of every run (and of the cloned policies before RL)."""
+    """A Markdown file (written atomically) with the per-bucket success table
+    (:func:`drystone.train.tables.bucket_table`) of every run, of the cloned policies before RL, and the
+    demonstrations' table."""
     labels = sorted({r["label"] for r in data["runs"]})
     text = ["<!-- written by drystone.train.report; do not edit -->",
             f"Machine: {data['machine']}.", "", ("Final evaluation (greedy: 1 episode per gap; stochastic: "
-            "the behaviour policy), mean over seeds (min–max):"), "", table(data["runs"], labels)]
+            "the behaviour policy), mean over seeds (min–max):"), "",
+            bucket_table([run_rates(r) for r in data["runs"]], labels)]
     cloned = [r for r in data["runs"] if r["before_rl"]]
     if cloned:
         text += ["", "The cloned policies before any reinforcement learning (episode 0):", "",
-                 table(cloned, sorted({r["label"] for r in cloned}), key="before_rl")]
+                 bucket_table([run_rates(r, "before_rl") for r in cloned], sorted({r["label"] for r in cloned}))]
     demo = [r for r in data["runs"] if r.get("demo_gaps")]
     if demo:
         text += ["", "Demonstrations (the planner's gaps within `demo_budget`; cloning's accuracy on them):", "",
@@ -249,10 +232,7 @@ def write_tables(data: dict[str, Any], path: Path) -> Path:
             pre = r.get("pretrain") or {}
             acc = f"{100 * float(pre['accuracy']):.0f} %" if pre.get("accuracy") else "—"
             text.append(f"| {r['label']} | {r['seed']} | {gaps} | {pre.get('demonstrations', '—')} | {acc} |")
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("\n".join(text) + "\n", encoding="utf-8")
-    tmp.replace(path)
-    return path
+    return write_atomic(path, "\n".join(text) + "\n")
 
 
-__all__ = ["bucket_curves", "condense", "counts", "draw", "table", "thesis_groups", "write_tables"]
+__all__ = ["bucket_curves", "condense", "counts", "draw", "run_rates", "thesis_groups", "write_tables"]

@@ -1,8 +1,7 @@
-"""The ``train`` and ``eval`` commands, for the ``drystone`` command line (and ``python -m drystone.train``).
+"""``drystone train`` and ``drystone eval``: train a learner from a preset, evaluate a checkpoint per gap.
 
-``drystone.cli`` calls :func:`add_commands` with its subparsers; every command returns an exit status:
-0 success, 2 a usage or configuration error (one line on stderr), 130 a run stopped by Ctrl-C (after
-writing its checkpoint).
+Every command returns an exit status: 0 success, 2 a usage or configuration error (one line on stderr),
+130 a run stopped by Ctrl-C (after writing its checkpoint).  torch is imported only when a command runs.
 """
 
 from __future__ import annotations
@@ -60,7 +59,7 @@ def _needs_torch(cmd: str) -> int | None:
 
 def add_commands(subparsers: Any) -> None:
     """Register ``train`` and ``eval`` on an ``argparse`` subparsers object (``set_defaults(func=...)``)."""
-    train = subparsers.add_parser("train", help="train a learner (SAC or A2C) from a preset",
+    train = subparsers.add_parser("train", help="train a learner (SAC, A2C or expert iteration) from a preset",
                                   description=TRAIN_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     train.add_argument("--preset", metavar="NAME", help="a preset (see --list-presets)")
     train.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -109,12 +108,14 @@ def _list_keys() -> int:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    """``drystone train``."""
+    """``drystone train``: train (or resume) a run and print its summary; returns the exit status (0
+    finished, 130 stopped by Ctrl-C, 2 a usage or configuration error)."""
     if (status := _needs_torch("train")) is not None:
         return status
+    from drystone.train.checkpoints import CHECKPOINT_NAME
     from drystone.train.config import ConfigError
-    from drystone.train.loop import CHECKPOINT_NAME, Trainer
     from drystone.train.presets import get_preset
+    from drystone.train.runs import make_trainer, resume_trainer
 
     if args.list_presets:
         return _list_presets()
@@ -126,7 +127,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                 if not args.preset:
                     return _error("train", "--resume needs --out DIR (or --preset NAME for runs/NAME-seed0)")
                 args.out = f"runs/{args.preset}-seed0"
-            trainer = Trainer.resume(args.out, args.overrides, tensorboard=not args.no_tensorboard)
+            trainer = resume_trainer(args.out, args.overrides, tensorboard=not args.no_tensorboard)
             if args.preset and trainer.cfg.preset != args.preset:
                 trainer.close()
                 return _error("train", f"{args.out} holds a run of preset {trainer.cfg.preset!r}, not {args.preset!r}")
@@ -137,7 +138,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             out = Path(args.out or f"runs/{cfg.preset}-seed{cfg.seed}")
             if (out / CHECKPOINT_NAME).exists():
                 return _error("train", f"{out} already holds a run; continue it with --resume or choose another --out")
-            trainer = Trainer(cfg, out, tensorboard=not args.no_tensorboard)
+            trainer = make_trainer(cfg, out, tensorboard=not args.no_tensorboard)
     except (ConfigError, FileNotFoundError) as exc:
         return _error("train", str(exc))
 
@@ -149,19 +150,23 @@ def cmd_train(args: argparse.Namespace) -> int:
         progress = (Progress(steps, initial=trainer.env_steps, unit="step") if steps is not None
                     else Progress(trainer.cfg.episodes, initial=trainer.episode, unit="ep"))
 
-    def on_episode(t: Trainer) -> None:
+    def on_episode(t: Any) -> None:
         if progress is None:
             return
-        ema = list(t.ema.values())
-        success = float(sum(ema) / len(ema)) if ema else 0.0  # mean per-gap training success (EMA)
+        info: dict[str, Any] = {"phase": t.phase} if getattr(t, "phase", "") else {}
+        if hasattr(t, "ema"):
+            ema = list(t.ema.values())
+            info["success"] = float(sum(ema) / len(ema)) if ema else 0.0  # mean per-gap training success (EMA)
+        if hasattr(t, "labels"):  # expert iteration: the labelling's progress
+            info.update({"labelled": len(t.data), "planned": t.labels.planned})
         if progress.unit == "step":
-            progress.update(t.env_steps, {"episodes": t.episode, "updates": t.updates, "success": success})
+            progress.update(t.env_steps, {"episodes": t.episode, "updates": t.updates, **info})
         else:
-            progress.update(t.episode, {"steps": t.env_steps, "updates": t.updates, "success": success})
+            progress.update(t.episode, {"steps": t.env_steps, "updates": t.updates, **info})
 
     def on_sigint(signum: int, frame: Any) -> None:
-        sys.stderr.write("\ndrystone train: stopping after this episode and writing a checkpoint "
-                         "(Ctrl-C again to abort without one)\n")
+        sys.stderr.write("\ndrystone train: stopping after this episode (or planned state) and writing a "
+                         "checkpoint (Ctrl-C again to abort without one)\n")
         trainer.request_stop()
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
@@ -172,6 +177,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         previous = None
     try:
         result = trainer.run(on_episode)
+    except ConfigError as exc:  # e.g. losses that stopped being finite: the run stops with a clear status
+        sys.stderr.write(f"drystone train: stopped: {exc}\n")
+        trainer.close()
+        return 1
     finally:
         if previous is not None:
             signal.signal(signal.SIGINT, previous)
@@ -181,18 +190,22 @@ def cmd_train(args: argparse.Namespace) -> int:
     summary = {"status": result.status, "episodes": result.episodes, "env_steps": result.env_steps,
                "updates": result.updates, "wall_s": round(result.wall_s, 1), "checkpoint": str(result.checkpoint)}
     sys.stdout.write(" ".join(f"{k}={v}" for k, v in summary.items()) + "\n")
+    if result.last_eval:
+        sys.stdout.write(f"last evaluation during training (episode {trainer.last_eval_episode}; "
+                         f"`drystone eval {result.checkpoint}` evaluates the checkpoint):\n")
     for policy, rates in result.last_eval.items():
-        sys.stdout.write(f"{policy}: " + " ".join(f"gap{g}={r:.2f}" for g, r in rates.items()) + "\n")
+        sys.stdout.write(f"  {policy}: " + " ".join(f"gap{g}={r:.2f}" for g, r in rates.items()) + "\n")
     return 0 if result.status == "finished" else 130
 
 
 # ---------------------------------------------------------------------------------------------- eval
 def cmd_eval(args: argparse.Namespace) -> int:
-    """``drystone eval``."""
+    """``drystone eval``: evaluate a checkpoint per gap and print the table (or JSON); exit 0, or 2 errors."""
     if (status := _needs_torch("eval")) is not None:
         return status
+    from drystone.train.checkpoints import CHECKPOINT_NAME, load_policy
     from drystone.train.config import ConfigError
-    from drystone.train.loop import CHECKPOINT_NAME, bucket_rates, load_policy
+    from drystone.train.evaluation import bucket_rates
 
     path = Path(args.checkpoint)
     if path.is_dir():
@@ -228,11 +241,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
         except (RayNotInstalled, ValueError) as exc:
             return _error("eval", str(exc))
     else:
-        from drystone.train.evaluation import evaluate_seeded
+        from drystone.train.evaluation import evaluate_learners
 
-        results = {name: evaluate_seeded(policy.env, policy.observer, policy.learners, gaps,  # type: ignore[arg-type]
-                                         mode, n, args.seed)  # type: ignore[arg-type]
-                   for name, mode, n in (("greedy", "greedy", 1), ("stochastic", "explore", args.episodes)) if n}
+        results = evaluate_learners(policy.env, policy.observer, policy.learners, gaps,
+                                    {"greedy": 1, "stochastic": args.episodes}, args.seed)
     report: dict[str, Any] = {"checkpoint": str(path), "preset": policy.cfg.preset, "episode": policy.episode}
     for name, n in (("greedy", 1), ("stochastic", args.episodes)):
         if n == 0:
@@ -261,22 +273,4 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """A parser with just these commands (``python -m drystone.train``)."""
-    parser = argparse.ArgumentParser(prog="python -m drystone.train", description="drystone learners: train and eval")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_commands(sub)
-    return parser
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Run ``python -m drystone.train``; returns the exit status."""
-    args = build_parser().parse_args(argv)
-    try:
-        return int(args.func(args))
-    except KeyboardInterrupt:
-        sys.stderr.write("drystone: interrupted\n")
-        return 130
-
-
-__all__ = ["add_commands", "build_parser", "cmd_eval", "cmd_train", "main"]
+__all__ = ["EVAL_HELP", "TRAIN_HELP", "add_commands", "cmd_eval", "cmd_train"]

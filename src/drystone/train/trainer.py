@@ -1,4 +1,4 @@
-"""Training loops (thesis Alg. 1–3): centralized and decentralized, evaluation per gap, checkpoints.
+"""The training run (thesis Alg. 1–3): centralized and decentralized, evaluations, checkpoints, resume.
 
 * **Centralized** (Alg. 2): one learner acts for the robot whose turn it is in
   :class:`~drystone.envs.AssemblyEnv`; every action stores ``(s, m, a, r, s′, m′)`` in its buffer and
@@ -7,167 +7,56 @@
   optimisers and replay buffer, in :class:`~drystone.envs.AssemblyParallelEnv`; all robots choose at the
   same time from their own masks, each stores its own transition (its own action and reward; with a
   shared reward every robot gets the aggregate) and updates.
-* **Evaluation**: for every gap of the layout, the greedy policy (argmax) and the stochastic one (the
-  learner's behaviour policy: SAC samples π, A2C is ε-greedy), with generators of their own, so an
-  evaluation never changes the course of training.
-* **Checkpoints** are written at episode boundaries, atomically, with everything needed to continue
-  exactly: networks, optimisers, α, replay buffers, counters, the generators (python, numpy, torch,
-  the run's own, the environment's) and the size of every log file.  A run resumed from a
-  checkpoint writes the same rows as one that was never interrupted.  :meth:`Trainer.request_stop`
-  (Ctrl-C in the CLI) ends the run after the current episode, with a checkpoint.
+* **Evaluation** (:func:`drystone.train.evaluation.evaluate_policy`): for every gap of the layout, the
+  greedy policy (argmax) and the stochastic one (the learner's behaviour policy: SAC samples π, A2C is
+  ε-greedy), on an environment and with generators of their own, so an evaluation never changes the
+  course of training.
+* **Checkpoints** (:mod:`drystone.train.checkpoints`) are written at episode boundaries, atomically, with
+  everything needed to continue exactly: networks, optimisers, α, replay buffers, counters, the
+  generators (python, numpy, torch, the run's own, the environment's) and the size of every log file.
+  A run resumed from a checkpoint writes the same rows as one that was never interrupted.
+  :meth:`Trainer.request_stop` (Ctrl-C in the CLI) ends the run after the current episode, with a
+  checkpoint.
 
 Every episode starts with ``env.reset(seed=...)`` drawn from the run's generator, so the environment's
-own generator only matters within an episode.
+own generator only matters within an episode.  The episode loop is :func:`drystone.train.rollout.play_episode`,
+replay buffers are sized by :mod:`drystone.train.buffers` and planner demonstrations come from
+:mod:`drystone.train.demos`.
 """
 
 from __future__ import annotations
 
-import io
 import json
 import random
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, cast
+from typing import Any, Literal
 
 import numpy as np
 import torch
 
 from drystone.agents import build_learner
-from drystone.agents.codecs import GraphCodec, GridCodec
-from drystone.agents.common import ActMode, Learner
-from drystone.agents.replay import GraphReplayBuffer, GridReplayBuffer, ReplayBuffer
+from drystone.agents.codecs import GridCodec
+from drystone.agents.common import Learner
+from drystone.agents.replay import ReplayBuffer
 from drystone.envs.central import AssemblyEnv
-from drystone.envs.parallel import AssemblyParallelEnv
 from drystone.sim.atomic import write_atomic
+from drystone.train.buffers import make_replay_buffer
+from drystone.train.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_NAME, load_checkpoint, save_checkpoint
 from drystone.train.config import ConfigError, TrainConfig
-from drystone.train.environments import Observation, Observer, env_config, eval_gaps, make_env
+from drystone.train.demos import Demo, clone_demonstrations, pack_demos, plan_demonstrations, unpack_demos
+from drystone.train.environments import Observation, Observer, eval_gaps, make_env
+from drystone.train.evaluation import bucket_rates, evaluate_policy, shared_generators
 from drystone.train.records import RunRecorder
+from drystone.train.rollout import EpisodeResult, learner_act, play_episode
 
-CHECKPOINT_FORMAT = "drystone.checkpoint/1"
-CHECKPOINT_NAME = "checkpoint.pt"
 LOG_FILES = ("train.csv", "episodes.csv", "eval.csv")
-GAP_BUCKETS: tuple[tuple[int, int], ...] = ((1, 4), (5, 7), (8, 10), (11, 19))
-"""Gap buckets of the thesis's figures: easy, hard, extreme, and the 11–19 of exp 5.3."""
+"""The logs of a run directory whose sizes a checkpoint records."""
 EMA_DECAY = 0.01
 """Per-gap training success rate: exponential moving average, this weight per episode of that gap
 (facts §6.4)."""
-
-Env = AssemblyEnv | AssemblyParallelEnv
-
-
-@dataclass
-class EpisodeResult:
-    """One episode.
-
-    Attributes:
-        gap: the task's gap (``None`` for layouts without one).
-        returns: undiscounted return of each agent.
-        length: actions (centralized) or rounds (decentralized).
-        success: the structure was finished.
-        event: the last step's event (``+``-joined per robot when decentralized).
-    """
-
-    gap: int | None
-    returns: list[float]
-    length: int
-    success: bool
-    event: str
-
-
-Transition = Callable[[int, Observation, int, float, Observation, bool], None]
-
-
-def play_episode(env: Env, observer: Observer, learners: list[Learner], mode: ActMode,
-                 generator: torch.Generator | None, *, seed: int | None = None,
-                 options: dict[str, Any] | None = None, on_transition: Transition | None = None,
-                 on_step: Callable[[], None] | None = None) -> EpisodeResult:
-    """Play one episode; ``on_transition(agent, s, a, r, s′, terminal)`` sees every transition and
-    ``on_step()`` runs after every environment step."""
-    collate = observer.codec.collate
-    if isinstance(env, AssemblyEnv):
-        cenv = cast(AssemblyEnv, env)  # AssemblyParallelEnv derives from an untyped base
-        obs, info = cenv.reset(seed=seed, options=options)
-        assert cenv.state is not None
-        o = observer.observe(obs, cenv.state)
-        ret, length = 0.0, 0
-        while True:
-            q = int(learners[0].act(collate([o]), mode, generator)[0])  # type: ignore[list-item]
-            obs, r, term, trunc, info = cenv.step(observer.env_action(o, q))
-            o2 = observer.observe(obs, cenv.state)
-            if on_transition is not None:
-                on_transition(0, o, q, float(r), o2, bool(term))
-            ret += float(r)
-            length += 1
-            if on_step is not None:
-                on_step()
-            if term or trunc:
-                return EpisodeResult(info["gap"], [ret], length, bool(info["success"]), str(info["event"]))
-            o = o2
-    penv: AssemblyParallelEnv = env
-    agents = list(penv.possible_agents)
-    obs_d, infos = penv.reset(seed=seed, options=options)
-    assert penv.state is not None
-    os_ = [observer.observe(obs_d[a], penv.state, robot=i) for i, a in enumerate(agents)]
-    rets = [0.0] * len(agents)
-    length = 0
-    while True:
-        qs = [int(learners[i].act(collate([os_[i]]), mode, generator)[0])  # type: ignore[list-item]
-              for i in range(len(agents))]
-        actions = {a: observer.env_action(os_[i], qs[i]) for i, a in enumerate(agents)}
-        obs_d, rewards, terms, truncs, infos = penv.step(actions)
-        for i, a in enumerate(agents):
-            assert penv.state is not None
-            o2 = observer.observe(obs_d[a], penv.state, robot=i)
-            if on_transition is not None:
-                on_transition(i, os_[i], qs[i], float(rewards[a]), o2, bool(terms[a]))
-            os_[i] = o2
-            rets[i] += float(rewards[a])
-        length += 1
-        if on_step is not None:
-            on_step()
-        if any(terms.values()) or any(truncs.values()):
-            info = infos[agents[0]]
-            event = "+".join(str(infos[a]["event"]) for a in agents)
-            return EpisodeResult(info["gap"], rets, length, bool(info["success"]), event)
-
-
-@dataclass
-class GapStats:
-    """Evaluation of one policy on one gap."""
-
-    episodes: int
-    success_rate: float
-    mean_return: float
-    mean_length: float
-
-
-def evaluate(env: Env, observer: Observer, learners: list[Learner], gaps: list[int], mode: ActMode,
-             episodes: int, generator: torch.Generator | None,
-             should_stop: Callable[[], bool] = lambda: False) -> dict[int, GapStats] | None:
-    """Success rate, mean return and length of ``episodes`` episodes per gap; ``None`` if stopped."""
-    out: dict[int, GapStats] = {}
-    for g in gaps:
-        results = []
-        for _ in range(episodes):
-            if should_stop():
-                return None
-            results.append(play_episode(env, observer, learners, mode, generator, seed=0, options={"gap": g}))
-        out[g] = GapStats(episodes, float(np.mean([r.success for r in results])),
-                          float(np.mean([np.mean(r.returns) for r in results])),
-                          float(np.mean([r.length for r in results])))
-    return out
-
-
-def bucket_rates(stats: dict[int, GapStats]) -> dict[str, float]:
-    """Mean success rate per gap bucket (:data:`GAP_BUCKETS`) over the evaluated gaps in it."""
-    out = {}
-    for lo, hi in GAP_BUCKETS:
-        rates = [s.success_rate for g, s in stats.items() if lo <= g <= hi]
-        if rates:
-            out[f"{lo}-{hi}"] = float(np.mean(rates))
-    return out
 
 
 @dataclass
@@ -180,7 +69,7 @@ class _Agent:
     count: int = 0
 
 
-@dataclass
+@dataclass(frozen=True)
 class RunResult:
     """How a run ended.
 
@@ -237,7 +126,9 @@ class Trainer:
         self.gaps = eval_gaps(self.env)
         n_agents = 1 if cfg.training == "central" else self.env.config.n_robots
         buffer_seeds = np.random.SeedSequence(buffer_seed).spawn(n_agents)
-        self.agents = [_Agent(self._learner(), self._buffer(_seed_from(buffer_seeds[i]))) for i in range(n_agents)]
+        self.agents = [_Agent(self._learner(), make_replay_buffer(cfg, self.observer.codec, _seed_from(buffer_seeds[i])))
+                       for i in range(n_agents)]
+        self._act = learner_act(self.observer, [a.learner for a in self.agents])
         self.rng = np.random.default_rng(episode_seed)
         self.act_gen = torch.Generator().manual_seed(act_seed)
         self.eval_seed = eval_seed
@@ -246,9 +137,11 @@ class Trainer:
         self.last_eval_episode = -1
         self.last_eval: dict[str, dict[int, float]] = {}
         self.ema = {g: 0.0 for g in self.gaps}
-        self.demos: list[tuple[Any, int]] = []  # kept for the bc_weight regulariser
+        self.demos: list[Demo] = []  # kept for the bc_weight regulariser
         self.bc_rng = np.random.default_rng([cfg.seed, 0xBC, 1])
         self.wall_offset = 0.0
+        self.phase = "train"
+        self.demos_pending = False
         self._stop = False
         self._t0 = time.perf_counter()
         purge = int(resume["counters"]["env_steps"]) if resume else (0 if existing else None)
@@ -258,72 +151,44 @@ class Trainer:
         else:
             if existing:
                 self.recorder.truncate({})
-            if cfg.demos != "none":
-                self._use_demonstrations()
-        (self.out_dir / "config.json").write_text(json.dumps(cfg.to_dict(), indent=2) + "\n")
+            # planned when the run starts (run()), so that it shows progress and Ctrl-C leaves a checkpoint
+            self.demos_pending = cfg.demos != "none"
+        write_atomic(self.out_dir / "config.json", json.dumps(cfg.to_dict(), indent=2) + "\n")
 
     # ------------------------------------------------------------------ construction
-    def _use_demonstrations(self) -> None:
+    def _use_demonstrations(self, callback: Callable[[Trainer], None] | None = None) -> bool:
         """Plan demonstrations and put them in the replay buffer and/or clone them (``cfg.demos``);
-        one row per gap and seed in ``demos.csv``, the cloning's outcome in ``pretrain.csv``."""
-        from drystone.agents.bc import behaviour_clone
-        from drystone.agents.codecs import GridCodec, GridObservation
-        from drystone.plan.demos import demonstrations
-
+        one row per gap and seed in ``demos.csv``, the cloning's outcome in ``pretrain.csv``.  False when
+        a stop interrupted the planning (nothing is kept; the resumed run plans again)."""
         cfg = self.cfg
-        if cfg.demo_gaps is not None:
-            lo, hi = cfg.demo_gaps
-        elif self.gaps:
-            lo, hi = min(self.gaps), max(self.gaps)
-        else:
-            raise ConfigError("demos need a layout with gaps (or demo_gaps=lo,hi)")
-        ec = env_config(cfg)
-        pairs: list[tuple[GridObservation, int]] = []
         t0 = time.perf_counter()
-        for s in range(cfg.demo_seeds):
-            for gap in range(lo, hi + 1):
-                n = 0
-                for t in demonstrations(ec, [gap], budget=cfg.demo_budget, seed=s):
-                    o, o2 = GridObservation(t.obs, t.mask), GridObservation(t.next_obs, t.next_mask)
-                    a = GridCodec.position(t.mask, t.action)
-                    pairs.append((o, a))
-                    if cfg.demos in ("buffer", "both"):
-                        self._store(0, o, a, t.reward, o2, t.done)
-                    n += 1
-                self.recorder.row("demos.csv", {"seed": s, "gap": gap, "transitions": n, "planned": n > 0,
-                                                "wall_s": round(time.perf_counter() - t0, 3)})
+        store = self._store if cfg.demos in ("buffer", "both") else None
+
+        def on_gap(done: int, total: int) -> None:
+            self.phase = f"demos {done}/{total}"
+            if callback is not None:
+                callback(self)
+
+        self.phase = "demos"
+        pairs = plan_demonstrations(cfg, self.gaps, self.recorder, store, on_gap, lambda: self._stop)
+        if pairs is None:
+            return False
         if cfg.bc_weight > 0:
             self.demos = pairs
-        if not pairs:
-            raise ConfigError(f"the planner found no demonstration for gaps {lo}-{hi} within "
-                              f"demo_budget={cfg.demo_budget:g} s; raise demo_budget or set demos=none")
         if cfg.demos in ("bc", "both") and cfg.bc_updates > 0:
-            rng = np.random.default_rng([cfg.seed, 0xBC])
-            st = behaviour_clone(self.agents[0].learner, self.observer.codec, pairs,  # type: ignore[arg-type]
-                                 cfg.bc_updates, cfg.learner.batch_size, rng, cfg.learner.max_grad_norm)
-            self.recorder.row("pretrain.csv", {"demonstrations": len(pairs), "updates": st.updates,
-                                               "first_loss": st.first_loss, "last_loss": st.last_loss,
-                                               "accuracy": st.accuracy,
-                                               "wall_s": round(time.perf_counter() - t0, 3)})
+            self.phase = "cloning"
+            if callback is not None:
+                callback(self)
+            codec = self.observer.codec
+            assert isinstance(codec, GridCodec)
+            clone_demonstrations(cfg, self.agents[0].learner, codec, pairs, self.recorder, t0)
+        self.demos_pending = False
+        self.phase = "train"
+        return True
 
     def _learner(self) -> Any:
         learner = build_learner(self.cfg.algo, self.observer.codec, self.cfg.net, self.cfg.learner)
         return learner.to(self.cfg.torch_device())
-
-    def _buffer(self, seed: int) -> ReplayBuffer:
-        cfg = self.cfg
-        limit = int(cfg.buffer_mib * 2**20)
-        codec = self.observer.codec
-        if isinstance(codec, GraphCodec):
-            return GraphReplayBuffer(codec, cfg.buffer_size, max_bytes=limit, seed=seed)
-        per = 2 * int(np.prod(codec.obs_shape)) * codec.store_dtype.itemsize + 2 * codec.mask_bytes + 9
-        need = per * cfg.buffer_size
-        if need > limit:
-            raise ConfigError(
-                f"a replay buffer of {cfg.buffer_size} transitions needs {need / 2**20:.1f} MiB, more than "
-                f"buffer_mib={cfg.buffer_mib:g}; lower buffer_size or raise buffer_mib"
-            )
-        return GridReplayBuffer(codec, cfg.buffer_size, seed=seed)
 
     @classmethod
     def resume(cls, out_dir: Path | str, overrides: tuple[str, ...] | list[str] = (),
@@ -369,6 +234,9 @@ class Trainer:
         self.wall_offset, self._t0 = self.wall_s, time.perf_counter()
         status: Literal["finished", "interrupted"] = "finished"
         try:
+            if self.demos_pending and not self._use_demonstrations(callback):
+                return RunResult("interrupted", self.episode, self.env_steps, self.updates, self.wall_s,
+                                 self.save(), self.last_eval)
             while True:
                 if self._eval_due() and not self._evaluate():
                     status = "interrupted"
@@ -379,7 +247,7 @@ class Trainer:
                     status = "interrupted"
                     break
                 result = play_episode(
-                    self.env, self.observer, self.learners, "explore", self.act_gen,
+                    self.env, self._act, "explore", self.act_gen, observer=self.observer,
                     seed=int(self.rng.integers(2**31 - 1)), on_transition=self._store, on_step=self._train_step,
                 )
                 self.episode += 1
@@ -417,6 +285,11 @@ class Trainer:
                                                  cfg.learner.batch_size, self.bc_rng, cfg.bc_weight,
                                                  cfg.learner.max_grad_norm)
                 ag.updates += 1
+                bad = [k for k, v in metrics.items() if not np.isfinite(v)]
+                if bad:
+                    raise ConfigError(f"the {bad[0]} is not finite at update {ag.updates} (episode {self.episode}); "
+                                      "the run stops without overwriting its last checkpoint: lower lr or "
+                                      "check the configuration")
                 for k, v in metrics.items():
                     ag.sums[k] = ag.sums.get(k, 0.0) + v
                 ag.count += 1
@@ -459,18 +332,16 @@ class Trainer:
         """Evaluate both policies on every gap; nothing is written when a stop interrupts it."""
         cfg = self.cfg
         gen_seed = (self.eval_seed + 1_000_003 * self.episode) % (2**63 - 1)
+        results = evaluate_policy(self.eval_env, self._act, self.gaps,
+                                  {"greedy": cfg.eval_greedy_episodes, "stochastic": cfg.eval_episodes},
+                                  shared_generators(gen_seed), observer=self.observer,
+                                  should_stop=lambda: self._stop)
+        if results is None:
+            return False
         summary: dict[str, dict[int, float]] = {}
         rows: list[dict[str, Any]] = []
         scalars: list[tuple[str, dict[str, float]]] = []
-        for policy, mode, n in (("greedy", "greedy", cfg.eval_greedy_episodes),
-                                ("stochastic", "explore", cfg.eval_episodes)):
-            if n == 0:
-                continue
-            gen = torch.Generator().manual_seed(gen_seed)
-            stats = evaluate(self.eval_env, self.observer, self.learners, self.gaps, mode, n, gen,  # type: ignore[arg-type]
-                             lambda: self._stop)
-            if stats is None:
-                return False
+        for policy, stats in results.items():
             summary[policy] = {g: s.success_rate for g, s in stats.items()}
             base = {"episode": self.episode, "env_steps": self.env_steps, "updates": self.updates, "policy": policy}
             for g, st in stats.items():
@@ -496,7 +367,8 @@ class Trainer:
             "format": CHECKPOINT_FORMAT,
             "config": self.cfg.to_dict(),
             "counters": {"episode": self.episode, "env_steps": self.env_steps,
-                         "last_eval_episode": self.last_eval_episode, "wall_s": self.wall_s},
+                         "last_eval_episode": self.last_eval_episode, "wall_s": self.wall_s,
+                         "demos_pending": self.demos_pending},
             "rng": {
                 "python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state(),
                 "episodes": self.rng.bit_generator.state, "act": self.act_gen.get_state(),
@@ -515,6 +387,7 @@ class Trainer:
         c = payload["counters"]
         self.episode, self.env_steps = int(c["episode"]), int(c["env_steps"])
         self.last_eval_episode, self.wall_offset = int(c["last_eval_episode"]), float(c["wall_s"])
+        self.demos_pending = bool(c.get("demos_pending", False))
         rng = payload["rng"]
         random.setstate(rng["python"])
         np.random.set_state(rng["numpy"])
@@ -544,94 +417,27 @@ class Trainer:
         self.recorder.truncate(payload["records"])
 
     def _demos_state(self) -> dict[str, np.ndarray] | None:
-        """The kept demonstrations, compact (grids as stored integers, masks bit-packed)."""
+        """The kept demonstrations, compact (:func:`drystone.train.demos.pack_demos`)."""
         if not self.demos:
             return None
         codec = self.observer.codec
         assert isinstance(codec, GridCodec)
-        return {"x": np.stack([codec.compress(o.x) for o, _ in self.demos]),
-                "mask": np.stack([codec.pack_mask(o.mask) for o, _ in self.demos]),
-                "action": np.array([a for _, a in self.demos], dtype=np.int64)}
+        return pack_demos(codec, self.demos)
 
     def _load_demos(self, state: dict[str, np.ndarray] | None) -> None:
         self.demos = []
         if not state:
             return
-        from drystone.agents.codecs import GridObservation
-
         codec = self.observer.codec
         assert isinstance(codec, GridCodec)
-        grids = codec.decompress(state["x"]).numpy()
-        masks = codec.unpack_masks(state["mask"]).astype(np.int8)
-        self.demos = [(GridObservation(grids[i], masks[i]), int(state["action"][i])) for i in range(len(grids))]
+        self.demos = unpack_demos(codec, state)
 
     def save(self, path: Path | None = None) -> Path:
-        """Write the checkpoint atomically (temporary file, then ``os.replace``); returns its path."""
+        """Write the checkpoint atomically (:func:`drystone.train.checkpoints.save_checkpoint`); returns
+        its path (default ``out_dir/checkpoint.pt``)."""
         path = path or self.out_dir / CHECKPOINT_NAME
         save_checkpoint(path, self.state_dict())
         return path
 
 
-@dataclass
-class Policy:
-    """A trained policy loaded from a checkpoint (:func:`load_policy`)."""
-
-    cfg: TrainConfig
-    env: Env
-    observer: Observer
-    learners: list[Learner]
-    gaps: list[int]
-    episode: int
-
-
-def load_policy(path: Path | str) -> Policy:
-    """The learners of a checkpoint with a fresh environment of its configuration (for evaluation).
-
-    Raises:
-        FileNotFoundError, ConfigError: as :func:`load_checkpoint`.
-    """
-    payload = load_checkpoint(path)
-    cfg = TrainConfig.from_dict(payload["config"])
-    torch.set_num_threads(cfg.threads)
-    env = make_env(cfg)
-    observer = Observer.for_env(env, cfg.encoder)
-    learners: list[Learner] = []
-    for st in payload["agents"]:
-        learner = build_learner(cfg.algo, observer.codec, cfg.net, cfg.learner).to(cfg.torch_device())
-        learner.load_state_dict(st["learner"])
-        learners.append(learner)
-    return Policy(cfg, env, observer, learners, eval_gaps(env), int(payload["counters"]["episode"]))
-
-
-def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
-    """``torch.save`` of ``payload`` written atomically (:func:`drystone.sim.atomic.write_atomic`)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    buf = io.BytesIO()
-    torch.save(payload, buf)
-    write_atomic(path, buf.getvalue())
-
-
-def load_checkpoint(path: Path | str) -> dict[str, Any]:
-    """A checkpoint written by :meth:`Trainer.save` (a pickle: load only files you trust).
-
-    Raises:
-        FileNotFoundError: no such file.
-        ConfigError: not a drystone checkpoint.
-    """
-    path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"no checkpoint at {path}")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:
-        raise ConfigError(f"{path} is not a readable checkpoint: {exc}") from exc
-    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        raise ConfigError(f"{path} is not a {CHECKPOINT_FORMAT} file")
-    return payload
-
-
-__all__ = [
-    "CHECKPOINT_NAME", "EMA_DECAY", "GAP_BUCKETS", "EpisodeResult", "GapStats", "Policy", "RunResult", "Trainer",
-    "bucket_rates", "evaluate", "load_checkpoint", "load_policy", "play_episode", "save_checkpoint",
-]
+__all__ = ["EMA_DECAY", "LOG_FILES", "RunResult", "Trainer"]

@@ -1,4 +1,4 @@
-"""``drystone sweep``: presets × seeds on Ray Tune, for the ``drystone`` command line."""
+"""``drystone sweep``: presets × seeds on Ray Tune (:func:`drystone.scale.sweep`), then the results table."""
 
 from __future__ import annotations
 
@@ -62,7 +62,8 @@ def add_commands(subparsers: Any) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """``drystone sweep``."""
+    """``drystone sweep``: run (or tabulate) the trials and print one line per trial; the exit status as
+    :data:`SWEEP_HELP` says."""
     from drystone.train.config import ConfigError
     from drystone.train.experiments import grid, parse_seeds
 
@@ -114,4 +115,4 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
-__all__ = ["add_commands", "cmd_sweep"]
+__all__ = ["SWEEP_HELP", "add_commands", "cmd_sweep"]

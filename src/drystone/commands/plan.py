@@ -1,4 +1,5 @@
-"""``drystone plan``: plan a bridge with the exact simulator and write it as an episode."""
+"""``drystone plan``: plan a bridge with the exact simulator (:func:`drystone.plan.plan_gap`) and write
+it as an episode; many gaps at once with :func:`drystone.scale.plan_gaps`."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import argparse
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 PLAN_HELP = """\
 Plan a bridge across a gap by searching with the exact simulator (beam search and MCTS, see
@@ -19,6 +21,9 @@ none was found within the budget (the reason is printed), 2 for bad arguments.
 --guide CHECKPOINT plans with MCTS guided by a trained learner (drystone train, centralized, same
 setup and mode): the policy weights the exploration of each node's children and drives the rollouts;
 --guide-value replaces the rollouts by the critic's value (AlphaZero-style, docs/algorithms.md).
+
+--algorithm NAME chooses the search: portfolio (default: beam searches with several heuristics, then
+MCTS), beam, mcts, or any search registered with drystone.plan.register_search.
 
 Many gaps at once: --gaps LIST (N, LO-HI or a comma-separated mix) plans each gap with --budget seconds
 and writes OUT/gapN.json for every plan found (-o is then a folder); --ray plans one gap per Ray task
@@ -68,7 +73,15 @@ def _cmd_plan_gaps(args: argparse.Namespace) -> int:
     return 1 if missing else 0
 
 
-def _cmd_plan(args: argparse.Namespace) -> int:
+def cmd_plan(args: argparse.Namespace) -> int:
+    """``drystone plan``: plan one gap (``--gap``) or several (``--gaps``); returns the exit status
+    (:data:`PLAN_HELP`)."""
+    from drystone.plan.registry import SEARCHES
+
+    if args.algorithm not in SEARCHES:
+        print(f"drystone plan: --algorithm {args.algorithm}: unknown search; choose one of {', '.join(SEARCHES)}",
+              file=sys.stderr)
+        return 2
     if args.gaps is not None:
         return _cmd_plan_gaps(args)
     if args.gap is None:
@@ -78,18 +91,17 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         print("drystone plan: --ray, --address and --ray-temp go with --gaps", file=sys.stderr)
         return 2
     from drystone.envs.registration import make_config
-    from drystone.plan.planner import plan, plan_episode
-    from drystone.sim.episode import replay, write_episode
+    from drystone.game.replay import replay
+    from drystone.plan.planner import gap_task, layout_gaps, plan_gap
+    from drystone.sim.episode_file import write_episode
 
     try:
         cfg = make_config(args.setup)
     except KeyError as exc:
         print(f"drystone plan: {exc.args[0]}", file=sys.stderr)
         return 2
-    layout = cfg.layout
-    make = getattr(layout, "make", None)
-    lo, hi = getattr(layout, "gaps", (None, None))
-    if make is None or lo is None or not lo <= args.gap <= hi:
+    lo, hi = layout_gaps(cfg.layout) or (None, None)
+    if lo is None or hi is None or not lo <= args.gap <= hi:
         print(f"drystone plan: --gap must be in {lo}..{hi} for setup {args.setup}", file=sys.stderr)
         return 2
     if not math.isfinite(args.budget) or args.budget <= 0:
@@ -99,14 +111,13 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         if path is not None and path.suffix.lower() != suffix:
             print(f"drystone plan: {opt} needs a file name ending in {suffix}, got {path}", file=sys.stderr)
             return 2
-    task = make(args.gap)
-    hooks: dict[str, object] = {}
+    hooks: dict[str, Any] = {}
     algorithm = args.algorithm
     if args.guide is not None:
         try:
-            from drystone.plan.guide import PolicyGuide
+            from drystone.train.guide import load_guide
 
-            guide = PolicyGuide.from_checkpoint(args.guide, task=task)
+            guide = load_guide(args.guide, task=gap_task(cfg.layout, args.gap))
         except ImportError as exc:
             print(f"drystone plan: --guide needs torch ({exc.name} is missing): pip install 'drystone[graph]'",
                   file=sys.stderr)
@@ -125,35 +136,26 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     elif args.guide_value:
         print("drystone plan: --guide-value goes with --guide CHECKPOINT", file=sys.stderr)
         return 2
-    result = plan(
-        task.structure, cfg.block_shapes, mode=args.mode, start_ground=task.start_ground, budget=args.budget,
-        seed=args.seed, algorithm=algorithm, max_blocks=cfg.max_blocks, **hooks,  # type: ignore[arg-type]
-    )
-    if result.plan is None:
-        best = min(a.best_dstar for a in result.attempts) if result.attempts else float("nan")
-        force = max((a.max_robot_force for a in result.attempts), default=0.0)
+    result = plan_gap(args.setup, args.gap, args.mode, args.budget, args.seed, algorithm, **hooks)
+    if result.episode is None:
         print(
             f"no plan within {args.budget:.0f} s: {result.nodes} nodes, {result.lp_solves} LP solves; "
-            f"closest approach d* = {best:.2f}, largest robot force needed {force:.1f}",
+            f"closest approach d* = {result.best_dstar:.2f}, "
+            f"largest robot force needed {result.max_robot_force:.1f}",
             file=sys.stderr,
         )
         return 1
-    found = result.plan
-    spec = plan_episode(
-        task.structure, found, cfg.block_shapes, title=f"{args.setup}, gap {args.gap}: {found.n_blocks} blocks",
-        source="drystone plan", gap=args.gap, setup=args.setup, mode=args.mode, seed=args.seed,
-    )
-    rep = replay(spec)
+    rep = replay(result.episode)
     if rep.outcome.value != "success":  # pragma: no cover - the planner only returns verified plans
         print("drystone plan: internal error: the plan does not replay to a success", file=sys.stderr)
         return 1
     try:
-        out = write_episode(spec, args.output)
+        out = write_episode(result.episode, args.output)
     except OSError as exc:
         print(f"drystone plan: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     print(
-        f"gap {args.gap} ({args.setup}, {args.mode}): {found.n_blocks} blocks, {result.nodes} nodes, "
+        f"gap {args.gap} ({args.setup}, {args.mode}): {result.n_blocks} blocks, {result.nodes} nodes, "
         f"{result.lp_solves} LP solves, {result.seconds:.2f} s -> {out}"
     )
     for extra in (args.gif, args.html):
@@ -170,8 +172,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_commands(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Register ``plan`` on the main parser's subcommands."""
+def add_commands(subparsers: Any) -> None:
+    """Register ``plan`` on the ``drystone`` parser's subcommands (an ``argparse`` subparsers object)."""
     p = subparsers.add_parser(
         "plan", help="plan a bridge with the exact simulator and write it as an episode",
         description=PLAN_HELP, formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -182,7 +184,9 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:  # type: ignor
     p.add_argument("--mode", choices=("last", "any"), default="last", help="support: the last block (default) or any element")
     p.add_argument("--budget", type=float, default=60.0, help="seconds for the whole search (default 60)")
     p.add_argument("--seed", type=int, default=0, help="seed (the search is deterministic for a seed)")
-    p.add_argument("--algorithm", choices=("portfolio", "beam", "mcts"), default="portfolio", help="search (default portfolio)")
+    p.add_argument("--algorithm", default="portfolio", metavar="NAME",
+                   help="a registered search: portfolio (default), beam, mcts, or one added with "
+                        "drystone.plan.register_search")
     p.add_argument("-o", "--output", type=Path, required=True,
                    help="episode file to write (JSON); with --gaps a folder for gapN.json")
     p.add_argument("--ray", action="store_true", help="with --gaps: one Ray task per gap")
@@ -195,4 +199,7 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:  # type: ignor
                    help="with --guide: the learner's critic evaluates new leaves instead of rollouts")
     p.add_argument("--gif", type=Path, help="also write an animated GIF")
     p.add_argument("--html", type=Path, help="also write a self-contained HTML animation")
-    p.set_defaults(func=_cmd_plan)
+    p.set_defaults(func=cmd_plan)
+
+
+__all__ = ["PLAN_HELP", "add_commands", "cmd_plan"]

@@ -1,0 +1,117 @@
+"""``drystone check``: the verdict of structure files (collision, bounds, stability, connection)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any, TextIO
+
+CHECK_HELP = """\
+Check structure files: collision, bounds, static stability (the equilibrium LP) and connection.
+
+File format (drystone.structure/1, JSON):
+
+  {"format": "drystone.structure/1",
+   "grid": [W, H],
+   "physics": {"friction": 0.5, "kernel": 0.2, "density": 1.0, "robots": 2,
+               "robot_max_force": 1000.0, "robot_max_torque": 0.0},   (every key optional)
+   "grounds": [{"cells": [[x, y, r], ...]}, ...],                      (order = region id)
+   "blocks":  [{"shape": "hexagon", "cells": [[x, y, r], ...], "held_by": 0}, ...]}
+
+  A cell is [x, y, r]: r = 0 an up triangle, r = 1 a down triangle hanging below lattice line y;
+  the grid holds 0 <= x < W, 0 <= y < H.  Blocks are listed in placement order.  "shape" is one of
+  hexagon, linkr, linkl, linkh, triangle_up, triangle_down (the cells must be that shape, translated,
+  in any order) or absent for a custom block (any edge-connected set of cells).  A ground is any
+  non-empty set of cells.  "held_by" is a robot index below "robots"; each robot holds at most one
+  block.  A block may carry its own "friction".  "robot_max_force" is one number (the bound on |Fx|
+  and |Fy|) or a pair [Fx_max, Fy_max]; "robot_max_torque" bounds |M|.
+
+Verdict (--json prints one object per file; several files give JSON Lines with a "file" key):
+
+  {"collision": bool, "out_of_bounds": bool,
+   "stable": bool | null,      (LP feasible with the holds in the file; null on collision/out of bounds)
+   "connected": bool | null,   (all grounds joined through blocks; corner contact counts)
+   "robots": [{"robot": n, "block": i, "force": [fx, fy], "torque": m}, ...],
+   "failure_points": [{"block": i, "point": [x, y], "kind": "tension|friction|robot_force|robot_torque|unsupported",
+                       "amount": a}, ...]}   (soft LP, only for an unstable structure)
+
+Exit status: 0 when every file is well-formed (an unstable or colliding structure is a verdict,
+not an error); 2 when a file is malformed (bad JSON, unknown shape, cells that do not match the
+shape, a robot index out of range, two blocks held by one robot, ...), with a one-line message; with
+several files a malformed one gets {"file": ..., "error": "..."} and the others are still checked;
+1 when the LP solver fails.
+"""
+
+
+def _human(name: str, v: dict[str, Any], out: TextIO) -> None:
+    if v["collision"] or v["out_of_bounds"]:
+        what = " and ".join(
+            w for w, flag in (("collision", v["collision"]), ("out of bounds", v["out_of_bounds"])) if flag
+        )
+        out.write(f"{name}: invalid placement ({what}); stability not checked\n")
+        return
+    if v.get("error"):
+        out.write(f"{name}: {v['error']}\n")
+        return
+    state = "stable" if v["stable"] else "UNSTABLE"
+    conn = "connected" if v["connected"] else "not connected"
+    out.write(f"{name}: {state}, {conn}\n")
+    for r in v["robots"]:
+        if r["force"] is None:
+            out.write(f"  robot {r['robot']} holds block {r['block']}\n")
+        else:
+            fx, fy = r["force"]
+            out.write(
+                f"  robot {r['robot']} holds block {r['block']}: force ({fx:.3f}, {fy:.3f}), "
+                f"torque {r['torque']:.3f}\n"
+            )
+    for f in v["failure_points"]:
+        x, y = f["point"]
+        out.write(f"  failure: block {f['block']} {f['kind']} at ({x:.3f}, {y:.3f}), {f['amount']:.3f}\n")
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """``drystone check FILE...``: print each file's verdict; returns the exit status (0; 1 the solver
+    failed; 2 a file is malformed)."""
+    from drystone.sim.fileio import StructureFileError, loads_structure, verdict
+
+    several = len(args.files) > 1
+    status = 0
+    for name in args.files:
+        try:
+            with open(name, encoding="utf-8") as fh:
+                text = fh.read()
+            spec = loads_structure(text)
+        except (OSError, UnicodeDecodeError, StructureFileError) as exc:
+            msg = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+            status = 2
+            if args.json and several:
+                print(json.dumps({"file": name, "error": msg}))
+            else:
+                print(f"drystone check: {name}: {msg}", file=sys.stderr)
+            continue
+        v = verdict(spec)
+        if "error" in v:
+            status = max(status, 1)
+        if args.json:
+            if several:
+                v = {"file": name, **v}
+            print(json.dumps(v))
+        else:
+            _human(name, v, sys.stdout)
+    return status
+
+
+def add_commands(subparsers: Any) -> None:
+    """Register ``check`` on the ``drystone`` parser's subcommands (an ``argparse`` subparsers object)."""
+    check = subparsers.add_parser(
+        "check", help="check structure files (stability, collision, connection)",
+        description=CHECK_HELP, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    check.add_argument("files", nargs="+", metavar="FILE", help="drystone.structure/1 JSON files")
+    check.add_argument("--json", action="store_true", help="print the verdict as JSON (JSON Lines for several files)")
+    check.set_defaults(func=cmd_check)
+
+
+__all__ = ["CHECK_HELP", "add_commands", "cmd_check"]

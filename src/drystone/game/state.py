@@ -1,0 +1,107 @@
+"""The build state of an episode and the flat actions of the base action sets, as rule-level actions.
+
+:class:`BuildState` is everything an encoder, a learner or a planner may look at; :func:`to_action`
+turns a flat index of an :class:`~drystone.game.actions.ActionSet` into the robot-level
+:class:`~drystone.sim.episode.Action` that :func:`drystone.game.rules.apply` decides, and
+:func:`sequential_step` is the centralized game's step (mask check, then the macro-action).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from drystone.game.actions import ActionSet, Decoded
+from drystone.game.rules import Stands, Transition, apply
+from drystone.sim.episode import Action
+from drystone.sim.structure import Structure
+from drystone.tasks.layouts import Layout, Task, make_gap
+
+
+@dataclass(frozen=True)
+class BuildState:
+    """Everything an observation encoder may look at.
+
+    Attributes:
+        structure: the current structure (with holds).
+        task: the episode's task.
+        robot: the robot to act next (centralized game) or -1 (simultaneous).
+        steps: actions (centralized) or rounds (decentralized) taken so far.
+        done: the episode ended (success or failure).
+    """
+
+    structure: Structure
+    task: Task
+    robot: int
+    steps: int
+    done: bool = False
+
+    @property
+    def last_element(self) -> int:
+        """Element id of the last placed block, or of the start ground before any block."""
+        s = self.structure
+        return len(s.elements) - 1 if s.n_blocks else self.task.start_ground
+
+
+def task_from_options(layout: Layout, options: dict[str, Any] | None, rng: np.random.Generator) -> Task:
+    """The task of a reset: ``options["task"]`` if given, else ``layout.make(options["gap"])``, else a
+    task sampled with ``rng``.
+
+    Raises:
+        ValueError: a gap was asked of a layout without gaps (or outside its range).
+    """
+    options = options or {}
+    if "task" in options:
+        task: Task = options["task"]
+        return task
+    if "gap" in options:
+        return make_gap(layout, int(options["gap"]))
+    return layout.sample(rng)
+
+
+def decoded_action(structure: Structure, aset: ActionSet, d: Decoded) -> Action:
+    """The robot-level action of a decoded place or stay action (the new block held by its robot).
+
+    Raises:
+        IndexError: a side id that the support or the new block does not have.
+    """
+    if d.stay:
+        return Action.stay(d.robot)
+    shape = aset.block_shapes[d.shape]
+    offset = structure.relative_offset(d.support, d.support_side, shape, d.new_side, d.k)
+    return Action.place(d.robot, shape, offset)
+
+
+def to_action(
+    state: BuildState, aset: ActionSet, index: int, mask: np.ndarray, robot: int | None = None
+) -> Action | None:
+    """The action of flat index ``index`` in ``state``, or ``None`` when it is illegal: outside the set,
+    not in ``mask``, for another robot than the one to act, or naming sides that do not exist.
+
+    Args:
+        robot: the acting robot (the per-robot set has no robot dimension; default ``state.robot``).
+    """
+    if not (0 <= index < aset.n) or not mask[index]:
+        return None
+    acting = state.robot if robot is None else robot
+    d = aset.decode(state.structure, index, state.task.start_ground, robot=acting if aset.per_robot else None)
+    if d.robot != acting:
+        return None
+    try:
+        return decoded_action(state.structure, aset, d)
+    except IndexError:
+        return None
+
+
+def sequential_step(state: BuildState, aset: ActionSet, index: int, mask: np.ndarray, stands: Stands) -> Transition:
+    """One flat action of the centralized game by ``state.robot``: an illegal one is a failure
+    (event ``illegal``, nothing changes); a legal one is :func:`drystone.game.rules.apply`."""
+    action = to_action(state, aset, int(index), mask)
+    if action is None:
+        return Transition(Action.stay(state.robot), "illegal", state.structure)
+    return apply(state.structure, action, stands)
+
+
+__all__ = ["BuildState", "decoded_action", "sequential_step", "task_from_options", "to_action"]

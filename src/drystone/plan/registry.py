@@ -1,0 +1,182 @@
+"""Search algorithms by name: a small protocol and a registry, so that a new search is one file and one line.
+
+A *searcher* is anything with ``search(start, time_budget, *, solver) -> Plan | SearchStats``
+(:class:`Searcher`; :class:`~drystone.plan.search.BeamSearch` and :class:`~drystone.plan.mcts.MCTS`
+are two).  A *factory* turns the problem :func:`drystone.plan.plan` was given (a :class:`SearchProblem`:
+block types, support mode, start ground, depth limit, seed, policy hooks) into one searcher or a
+sequence of them.  :func:`~drystone.plan.plan` runs them in order, each with the time left of the budget
+and the one LP solver of the call; the first plan wins, and the stats of every searcher that ran are
+kept (:attr:`drystone.plan.PlanResult.attempts`).
+
+Registered (:data:`SEARCHES`, in this order):
+
+* ``"portfolio"`` — the beam searches of :data:`PORTFOLIO` in order, then MCTS (with the hooks);
+* ``"beam"`` — the first :data:`PORTFOLIO` beam search only;
+* ``"mcts"`` — MCTS with the first portfolio heuristic and the policy hooks.
+
+A new built-in search is one module in ``drystone/plan/`` whose factory is registered with
+``register_search("NAME", factory)`` at its end, plus one line ``import drystone.plan.MODULE`` at the end
+of this module (after the built-in registrations).  From outside the package, call
+:func:`register_search` before planning; ``plan(algorithm=NAME)`` and, in the same process,
+``drystone plan --algorithm NAME`` then offer it::
+
+    >>> from drystone.plan import BeamSearch, Heuristic, SearchProblem, register_search
+    >>> def flat_beam(p: SearchProblem) -> BeamSearch:
+    ...     return BeamSearch(p.shapes, p.mode, beam_width=8, max_blocks=p.max_blocks,
+    ...                       heuristic=Heuristic(height=0.0), seed=p.seed, start_ground=p.start_ground)
+    >>> register_search("flat-beam", flat_beam)
+    >>> "flat-beam" in SEARCHES
+    True
+    >>> del SEARCHES["flat-beam"]
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+from drystone.plan.mcts import MCTS
+from drystone.plan.search import BeamSearch, Child, Heuristic, Mode, Plan, SearchStats
+from drystone.sim.physics import StaticsSolver
+from drystone.sim.shapes import Shape
+from drystone.sim.structure import Structure
+
+Prior = Callable[[Structure, list[Child]], Sequence[float]]
+"""Policy prior hook: ``(structure, children) -> one non-negative weight per child`` (mean about 1)."""
+
+Value = Callable[[Structure, int], float]
+"""Leaf value hook: ``(structure, robot to act) -> value in [0, 1]`` (1 = a finished bridge)."""
+
+PORTFOLIO: tuple[tuple[Heuristic, int, int], ...] = (
+    (Heuristic(dstar=1.0, force=0.3, sides=0.3, height=-0.6), 24, 6),
+    (Heuristic(dstar=1.0, force=0.0, sides=0.2, height=-0.3), 24, 6),
+    (Heuristic(dstar=0.5, force=0.3, sides=0.2, height=-0.5), 24, 6),
+    (Heuristic(dstar=1.0, force=0.5, sides=0.05, height=0.05), 64, 12),
+    (Heuristic(dstar=1.0, force=0.3, sides=0.3, height=-0.6), 96, 12),
+    (Heuristic(dstar=0.7, force=0.3, sides=0.3, height=-0.9), 96, 12),
+)
+"""(heuristic, beam width, children per node) tried in order by the portfolio."""
+
+
+@runtime_checkable
+class Searcher(Protocol):
+    """One search attempt over constructions from a start structure (grounds, no blocks)."""
+
+    def search(
+        self, start: Structure, time_budget: float = 60.0, *, solver: StaticsSolver | None = None,
+        robot: int = 0,
+    ) -> Plan | SearchStats:
+        """A :class:`~drystone.plan.Plan` (a verified, successful construction) found within
+        ``time_budget`` seconds, or the :class:`~drystone.plan.SearchStats` of a failure; LP solves go
+        through ``solver`` (shared by the attempts of one :func:`~drystone.plan.plan` call).  ``start``
+        is any state of an episode (blocks and holds included) with robot ``robot`` to act."""
+        ...
+
+
+@dataclass(frozen=True)
+class SearchProblem:
+    """What a search factory builds its searchers for: the arguments of :func:`drystone.plan.plan`
+    other than the start structure, the budget and the algorithm's name.
+
+    Attributes:
+        shapes: the block types (``Move.shape`` indexes them).
+        mode: ``"last"`` or ``"any"`` support.
+        start_ground: ground of the first block in "last" mode (``-1``: the last ground).
+        max_blocks: most blocks a plan may use (the depth limit).
+        seed: seed of every searcher (a search is deterministic for a seed while it ends within its
+            budget).
+        prior: policy prior hook (:data:`Prior`), or ``None``.
+        value: leaf value hook (:data:`Value`), or ``None``.
+        rollout_policy: rollouts draw children in proportion to ``prior``.
+    """
+
+    shapes: Sequence[Shape]
+    mode: Mode = "last"
+    start_ground: int = -1
+    max_blocks: int = 30
+    seed: int = 0
+    prior: Prior | None = None
+    value: Value | None = None
+    rollout_policy: bool = False
+
+
+SearchFactory = Callable[[SearchProblem], Searcher | Iterable[Searcher]]
+"""A search by name: the problem → one searcher, or searchers tried in order (made lazily if an iterator)."""
+
+SEARCHES: dict[str, SearchFactory] = {}
+"""Registered searches, name → factory (:func:`register_search`); ``plan(algorithm=NAME)`` and
+``drystone plan --algorithm NAME`` choose among them."""
+
+
+def register_search(name: str, factory: SearchFactory, replace: bool = False) -> None:
+    """Register ``factory`` as the search ``name`` (for :func:`drystone.plan.plan` and ``drystone plan``).
+
+    Raises:
+        ValueError: an empty name, or ``name`` already registered and ``replace`` false.
+    """
+    if not name or not isinstance(name, str):
+        raise ValueError(f"a search needs a non-empty name, got {name!r}")
+    if name in SEARCHES and not replace:
+        raise ValueError(f"a search {name!r} is already registered; pass replace=True or choose another name")
+    SEARCHES[name] = factory
+
+
+def get_search(name: str) -> SearchFactory:
+    """The factory registered as ``name``.
+
+    Raises:
+        ValueError: no search of that name (the message lists the registered ones).
+    """
+    try:
+        return SEARCHES[name]
+    except KeyError:
+        known = ", ".join(SEARCHES)
+        raise ValueError(f"unknown search {name!r}; registered: {known} (add one with "
+                         "drystone.plan.register_search)") from None
+
+
+def searchers(name: str, problem: SearchProblem) -> Iterator[Searcher]:
+    """The searchers of search ``name`` for ``problem``, in the order to try them.
+
+    Raises:
+        ValueError: no search of that name.
+    """
+    made = get_search(name)(problem)
+    if isinstance(made, Searcher):
+        yield made
+    else:
+        yield from made
+
+
+# ----------------------------------------------------------------------------------- the built-in ones
+def beam(problem: SearchProblem) -> BeamSearch:
+    """``"beam"``: the first :data:`PORTFOLIO` beam search."""
+    return next(_portfolio_beams(problem))
+
+
+def mcts(problem: SearchProblem) -> MCTS:
+    """``"mcts"``: MCTS with the first portfolio heuristic and the problem's policy hooks."""
+    return MCTS(problem.shapes, problem.mode, PORTFOLIO[0][0], problem.start_ground, max_blocks=problem.max_blocks,
+                seed=problem.seed, prior=problem.prior, value=problem.value, rollout_policy=problem.rollout_policy)
+
+
+def portfolio(problem: SearchProblem) -> Iterator[Searcher]:
+    """``"portfolio"``: every :data:`PORTFOLIO` beam search in order, then :func:`mcts`."""
+    yield from _portfolio_beams(problem)
+    yield mcts(problem)
+
+
+def _portfolio_beams(problem: SearchProblem) -> Iterator[BeamSearch]:
+    for heuristic, width, children in PORTFOLIO:
+        yield BeamSearch(problem.shapes, problem.mode, width, children, problem.max_blocks, heuristic, problem.seed,
+                         problem.start_ground)
+
+
+register_search("portfolio", portfolio)
+register_search("beam", beam)
+register_search("mcts", mcts)
+
+
+__all__ = ["PORTFOLIO", "SEARCHES", "Prior", "SearchFactory", "SearchProblem", "Searcher", "Value", "get_search",
+           "register_search", "searchers"]

@@ -1,0 +1,102 @@
+"""Checkpoint files: writing and reading them, and loading a checkpoint's policy for evaluation or planning.
+
+A checkpoint (``checkpoint.pt`` in a run directory, format :data:`CHECKPOINT_FORMAT`) is a
+``torch.save`` of the whole run — configuration, counters, networks, optimisers, α, replay buffers, the
+generators and the size of every log file (:meth:`drystone.train.trainer.Trainer.state_dict`) — written
+atomically (:func:`drystone.sim.atomic.write_atomic`), so a reader never sees half a file and a crash
+leaves the previous checkpoint in place.  It is a pickle: load only files you trust.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from drystone.agents import build_learner
+from drystone.agents.common import Learner
+from drystone.sim.atomic import write_atomic
+from drystone.train.config import ConfigError, TrainConfig
+from drystone.train.environments import Observer, eval_gaps, make_env
+from drystone.train.rollout import Env
+
+CHECKPOINT_FORMAT = "drystone.checkpoint/1"
+"""The ``"format"`` entry of every checkpoint."""
+CHECKPOINT_NAME = "checkpoint.pt"
+"""The checkpoint's file name in a run directory."""
+
+
+def save_checkpoint(path: Path | str, payload: dict[str, Any]) -> None:
+    """``torch.save`` of ``payload`` written atomically (:func:`drystone.sim.atomic.write_atomic`);
+    missing parent folders are created."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    buf = io.BytesIO()
+    torch.save(payload, buf)
+    write_atomic(path, buf.getvalue())
+
+
+def load_checkpoint(path: Path | str) -> dict[str, Any]:
+    """A checkpoint written by :meth:`~drystone.train.trainer.Trainer.save` (a pickle: load only files
+    you trust).
+
+    Raises:
+        FileNotFoundError: no such file.
+        ConfigError: not a drystone checkpoint.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no checkpoint at {path}")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:
+        raise ConfigError(f"{path} is not a readable checkpoint: {exc}") from exc
+    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
+        raise ConfigError(f"{path} is not a {CHECKPOINT_FORMAT} file")
+    return payload
+
+
+@dataclass
+class Policy:
+    """A trained policy loaded from a checkpoint (:func:`load_policy`).
+
+    Attributes:
+        cfg: the run's configuration.
+        env: a fresh environment of that configuration.
+        observer: the observer of ``env`` for the run's encoder.
+        learners: the learners (one, or one per robot), on ``cfg``'s device.
+        gaps: the gaps of the task (``[]`` for layouts without gaps).
+        episode: training episodes behind the checkpoint.
+    """
+
+    cfg: TrainConfig
+    env: Env
+    observer: Observer
+    learners: list[Learner]
+    gaps: list[int]
+    episode: int
+
+
+def load_policy(path: Path | str) -> Policy:
+    """The learners of a checkpoint with a fresh environment of its configuration (for evaluation).
+
+    Raises:
+        FileNotFoundError, ConfigError: as :func:`load_checkpoint`.
+    """
+    payload = load_checkpoint(path)
+    cfg = TrainConfig.from_dict(payload["config"])
+    torch.set_num_threads(cfg.threads)
+    env = make_env(cfg)
+    observer = Observer.for_env(env, cfg.encoder)
+    learners: list[Learner] = []
+    for st in payload["agents"]:
+        learner = build_learner(cfg.algo, observer.codec, cfg.net, cfg.learner).to(cfg.torch_device())
+        learner.load_state_dict(st["learner"])
+        learners.append(learner)
+    return Policy(cfg, env, observer, learners, eval_gaps(env), int(payload["counters"]["episode"]))
+
+
+__all__ = ["CHECKPOINT_FORMAT", "CHECKPOINT_NAME", "Policy", "load_checkpoint", "load_policy", "save_checkpoint"]

@@ -1,0 +1,584 @@
+"""Expert iteration: the planner teaches a policy, on the states the policy itself visits.
+
+The loop (Anthony et al. 2017; DAgger, Ross et al. 2011, with the exact-model planner of
+:mod:`drystone.plan` as the expert), one *iteration* at a time:
+
+1. **Roll out the apprentice**: ``exit_rollouts`` episodes of the current policy, *sampled* (its
+   stochastic policy, so that it visits the states its own mistakes lead to), on gaps drawn uniformly
+   from the task's range.  Before the first iteration (``exit_seed_plans``) the empty task of every
+   training gap is labelled, so the first policy is a clone of the planner's solutions.
+2. **Label every visited state with the planner**: the planner searches *from that state* — blocks
+   and holds included, with the robot whose turn it is, within the steps left to the episode — for
+   ``exit_label_budget`` seconds (``exit_label_algo``, the portfolio by default).  The policy target of
+   the state is the first action of the plan it finds; its value target is 1.  Every state along that
+   plan gets the rest of the plan as its label too (free labels); a state from which no plan is found
+   gets value target 0 and no policy target.  Labels are cached by the state's transposition key (the
+   blocks as a set, the holds, the robot to act and, in "last block" mode, the last block), so no state
+   is planned twice and the targets of a state never change.
+3. **Aggregate and fit**: every labelled state joins one dataset (the DAgger aggregate, at most
+   ``exit_dataset`` states, oldest dropped); ``exit_updates`` gradient steps of the apprentice's loss
+   (:mod:`drystone.agents.exit`: cross-entropy to the planner's action + ``exit_value_coef`` · binary
+   cross-entropy of the value) on mini-batches of ``learner.batch_size`` drawn uniformly from it.
+
+``episodes`` counts the apprentice's rollouts (so ``episodes / exit_rollouts`` iterations); evaluations
+(greedy and stochastic, every gap, :func:`drystone.train.evaluation.evaluate_policy`) run every
+``eval_every`` episodes, on an environment of their own.  The checkpoint holds the networks, the
+optimiser, the dataset, the label cache and every generator: a resumed run continues exactly.  Logs:
+``episodes.csv`` (one row per rollout), ``train.csv`` (one row per iteration: the fit's mean losses,
+the labelling's planner calls, seconds and LP solves), ``eval.csv`` as for every learner.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import torch
+
+from drystone.agents import build_learner
+from drystone.agents.codecs import GraphArrays, GraphCodec, GridCodec, GridObservation
+from drystone.agents.common import Learner
+from drystone.agents.exit import ExItBatch, ExpertIteration
+from drystone.envs.central import AssemblyEnv
+from drystone.game import BuildState, apply
+from drystone.plan.planner import move_action, plan
+from drystone.sim.atomic import write_atomic
+from drystone.sim.episode import Action
+from drystone.tasks.layouts import make_gap
+from drystone.train.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from drystone.train.config import ConfigError, TrainConfig
+from drystone.train.environments import Observation, Observer, eval_gaps, make_env
+from drystone.train.evaluation import bucket_rates, evaluate_policy, shared_generators
+from drystone.train.records import RunRecorder
+from drystone.train.rollout import learner_act
+from drystone.train.trainer import LOG_FILES, RunResult
+
+StateKey = tuple[object, ...]
+
+
+@dataclass(frozen=True)
+class Label:
+    """The planner's verdict on one state.
+
+    Attributes:
+        action: the flat environment action the plan takes first (``None``: no plan found).
+        value: 1.0 when the planner completed the bridge from the state, else 0.0.
+    """
+
+    action: int | None
+    value: float
+
+
+_GROUND_KEYS: dict[int, tuple[object, tuple[object, ...]]] = {}
+
+
+def _ground_key(task: Any) -> tuple[object, ...]:
+    """The task's grounds and obstacles as cells (cached per task object)."""
+    got = _GROUND_KEYS.get(id(task))
+    if got is None or got[0] is not task:
+        s = task.structure
+        key = (tuple(tuple(sorted(map(tuple, g.cells.tolist()))) for g in s.grounds),
+               tuple(sorted(map(tuple, s.obstacles.tolist()))))
+        if len(_GROUND_KEYS) > 10_000:
+            _GROUND_KEYS.clear()
+        got = (task, key)
+        _GROUND_KEYS[id(task)] = got
+    return got[1]
+
+
+def state_key(state: BuildState, mode: str) -> StateKey:
+    """Transposition key of a state of a task: the grounds, the blocks as a set, what each robot
+    holds, the robot to act and, in "last block" mode, the last block."""
+    s = state.structure
+    grounds = _ground_key(state.task)
+    blocks = [(b.shape.name, b.offset) for b in s.blocks]
+    holds = tuple(blocks[h] if h >= 0 else None for h in s.holds)
+    last = blocks[-1] if (mode == "last" and blocks) else None
+    return (grounds, state.task.start_ground, frozenset(blocks), holds, state.robot, last)
+
+
+class PlannerLabels:
+    """Labels states with the planner (step 2 of the module docstring), cached by :func:`state_key`.
+
+    Args:
+        env: the centralized environment whose states are labelled (its action set, block types,
+            support mode and step limit).
+        budget: planner seconds per planned state.
+        algorithm: the planner's search (:data:`drystone.plan.registry.SEARCHES`).
+        seed: the planner's seed.
+    """
+
+    def __init__(self, env: AssemblyEnv, budget: float, algorithm: str, seed: int) -> None:
+        self.env = env
+        self.budget = budget
+        self.algorithm = algorithm
+        self.seed = seed
+        self.cache: dict[StateKey, Label] = {}
+        self.planned = 0
+        self.solved = 0
+        self.seconds = 0.0
+        self.lp_solves = 0
+
+    def label(self, state: BuildState) -> Label:
+        """The label of ``state`` (planned on first use; the states of the plan are labelled too)."""
+        cfg = self.env.config
+        key = state_key(state, cfg.mode)
+        got = self.cache.get(key)
+        if got is not None:
+            return got
+        left = cfg.max_blocks - state.steps
+        t0 = time.perf_counter()
+        result = plan(state.structure, cfg.block_shapes, cfg.mode, state.task.start_ground, self.budget,
+                      self.seed, self.algorithm, max(left, 0), robot=state.robot)
+        self.planned += 1
+        self.seconds += time.perf_counter() - t0
+        self.lp_solves += result.lp_solves
+        found = result.plan
+        if found is None or left <= 0:
+            self.cache[key] = Label(None, 0.0)
+            return self.cache[key]
+        self.solved += 1
+        aset, shapes = self.env.action_set, cfg.block_shapes
+        st = state
+        for move in found.moves:
+            k = state_key(st, cfg.mode)
+            self.cache.setdefault(k, Label(move_action(aset, st.structure, move), 1.0))
+            t = apply(st.structure, Action.place(move.robot, shapes[move.shape], move.offset),
+                      lambda s: s.is_stable(self.env.solver))
+            st = BuildState(t.structure, st.task, (st.robot + 1) % cfg.n_robots, st.steps + 1)
+        return self.cache[key]
+
+    def state_dict(self) -> dict[str, Any]:
+        """The cache (as a list of pairs) and the counters."""
+        return {"cache": [(k, (v.action, v.value)) for k, v in self.cache.items()], "planned": self.planned,
+                "solved": self.solved, "seconds": self.seconds, "lp_solves": self.lp_solves}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict`."""
+        self.cache = {k: Label(a, float(v)) for k, (a, v) in state["cache"]}
+        self.planned, self.solved = int(state["planned"]), int(state["solved"])
+        self.seconds, self.lp_solves = float(state["seconds"]), int(state["lp_solves"])
+
+
+class LabelledStates:
+    """The aggregated dataset of labelled states (step 3), a ring of at most ``capacity`` states.
+
+    Grid observations are stored compressed (:meth:`GridCodec.compress`, bit-packed masks), graph
+    observations as they are.
+    """
+
+    def __init__(self, codec: GridCodec | GraphCodec, capacity: int) -> None:
+        self.codec = codec
+        self.capacity = capacity
+        self.keys: list[StateKey] = []
+        self.index: dict[StateKey, int] = {}
+        self.obs: list[Any] = []
+        self.target = np.full(capacity, -1, dtype=np.int64)
+        self.value = np.zeros(capacity, dtype=np.float32)
+        self.next = 0
+
+    def __len__(self) -> int:
+        return len(self.keys)
+
+    def __contains__(self, key: StateKey) -> bool:
+        return key in self.index
+
+    def add(self, key: StateKey, obs: Observation, target: int, value: float) -> None:
+        """Add a labelled state (``target``: its position among the legal actions, -1 for none)."""
+        if key in self.index:
+            return
+        if isinstance(self.codec, GridCodec):
+            assert isinstance(obs, GridObservation)
+            item: Any = (self.codec.compress(obs.x), self.codec.pack_mask(obs.mask))
+        else:
+            item = obs
+        if len(self.keys) < self.capacity:
+            i = len(self.keys)
+            self.keys.append(key)
+            self.obs.append(item)
+        else:
+            i = self.next
+            del self.index[self.keys[i]]
+            self.keys[i], self.obs[i] = key, item
+            self.next = (self.next + 1) % self.capacity
+        self.index[key] = i
+        self.target[i], self.value[i] = target, value
+
+    def batch(self, idx: np.ndarray) -> ExItBatch:
+        """The states ``idx`` as an :class:`ExItBatch`."""
+        target = torch.as_tensor(self.target[idx])
+        value = torch.as_tensor(self.value[idx])
+        if isinstance(self.codec, GridCodec):
+            x = np.stack([self.obs[i][0] for i in idx])
+            packed = np.stack([self.obs[i][1] for i in idx])
+            actions, mask = self.codec.candidates_packed(packed)
+            from drystone.agents.codecs import Observations
+
+            return ExItBatch(Observations(self.codec.decompress(x), mask, actions), target, value)
+        return ExItBatch(self.codec.collate([self.obs[i] for i in idx]), target, value)
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything, compact."""
+        n = len(self.keys)
+        out: dict[str, Any] = {"keys": list(self.keys), "next": self.next, "target": self.target[:n].copy(),
+                               "value": self.value[:n].copy()}
+        if isinstance(self.codec, GridCodec):
+            out["x"] = np.stack([o[0] for o in self.obs]) if n else None
+            out["mask"] = np.stack([o[1] for o in self.obs]) if n else None
+        else:
+            out["graphs"] = list(self.obs)
+        return out
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict`."""
+        self.keys = list(state["keys"])
+        n = len(self.keys)
+        self.index = {k: i for i, k in enumerate(self.keys)}
+        self.next = int(state["next"])
+        self.target[:n], self.value[:n] = state["target"], state["value"]
+        if isinstance(self.codec, GridCodec):
+            self.obs = [(state["x"][i], state["mask"][i]) for i in range(n)]
+        else:
+            self.obs = list(state["graphs"])
+
+
+def target_position(obs: Observation, action: int) -> int:
+    """The learner action (position among the legal actions of ``obs``) of environment action
+    ``action``, or -1 when ``action`` is not legal there."""
+    if isinstance(obs, GraphArrays):
+        hits = np.flatnonzero(np.asarray(obs.action_index) == action)
+        return int(hits[0]) if len(hits) else -1
+    mask = np.asarray(obs.mask, dtype=bool)
+    return int(mask[:action].sum()) if mask[action] else -1
+
+
+def _seed_from(seq: np.random.SeedSequence) -> int:
+    return int(seq.generate_state(1)[0])
+
+
+class ExItTrainer:
+    """An expert-iteration run writing into ``out_dir`` (module docstring); the same interface as
+    :class:`drystone.train.trainer.Trainer` (``run``, ``request_stop``, ``resume``, ``save``).
+
+    Raises:
+        ConfigError: ``out_dir`` already holds a run (and neither ``resume`` nor ``overwrite``), or the
+            configuration is not a centralized expert-iteration run.
+    """
+
+    def __init__(self, cfg: TrainConfig, out_dir: Path | str, tensorboard: bool = True,
+                 resume: dict[str, Any] | None = None, overwrite: bool = False) -> None:
+        if cfg.algo != "exit" or cfg.training != "central":
+            raise ConfigError("ExItTrainer runs algo=exit with training=central")
+        self.cfg = cfg
+        self.out_dir = Path(out_dir)
+        existing = [p.name for p in (self.out_dir / n for n in (CHECKPOINT_NAME, *LOG_FILES)) if p.exists()]
+        if existing and resume is None and not overwrite:
+            raise ConfigError(f"{self.out_dir} already holds a run ({existing[0]}); resume it, pass overwrite=True "
+                              "or choose another directory")
+        torch.set_num_threads(cfg.threads)
+        seeds = np.random.SeedSequence(cfg.seed).spawn(5)
+        init_seed, episode_seed, act_seed, batch_seed, eval_seed = (_seed_from(s) for s in seeds)
+        torch.manual_seed(init_seed)
+        env = make_env(cfg)
+        assert isinstance(env, AssemblyEnv)
+        self.env = env
+        self.eval_env = make_env(cfg)
+        self.observer = Observer.for_env(self.env, cfg.encoder)
+        self.gaps = eval_gaps(self.env)
+        if not self.gaps:
+            raise ConfigError(f"expert iteration needs a layout with gaps; setup {cfg.setup!r} has none")
+        learner = build_learner("exit", self.observer.codec, cfg.net, cfg.learner)
+        assert isinstance(learner, ExpertIteration)
+        learner.value_coef = cfg.exit_value_coef
+        self.learner = learner.to(cfg.torch_device())
+        self._act = learner_act(self.observer, [self.learner])
+        self.labels = PlannerLabels(self.env, cfg.exit_label_budget, cfg.exit_label_algo, cfg.seed)
+        self.data = LabelledStates(self.observer.codec, cfg.exit_dataset)
+        self.rng = np.random.default_rng(episode_seed)
+        self.batch_rng = np.random.default_rng(batch_seed)
+        self.act_gen = torch.Generator().manual_seed(act_seed)
+        self.eval_seed = eval_seed
+        self.episode = 0
+        self.env_steps = 0
+        self.iteration = 0
+        self.updates = 0
+        self.seeded = False
+        self.last_eval_episode = -1
+        self.last_eval: dict[str, dict[int, float]] = {}
+        self.phase = "start"
+        self.wall_offset = 0.0
+        self._stop = False
+        self._t0 = time.perf_counter()
+        purge = int(resume["counters"]["env_steps"]) if resume else (0 if existing else None)
+        self.recorder = RunRecorder(self.out_dir, tensorboard=tensorboard, purge_step=purge)
+        if resume is not None:
+            self._load(resume)
+        elif existing:
+            self.recorder.truncate({})
+        write_atomic(self.out_dir / "config.json", json.dumps(cfg.to_dict(), indent=2) + "\n")
+
+    @classmethod
+    def resume(cls, out_dir: Path | str, overrides: tuple[str, ...] | list[str] = (),
+               tensorboard: bool = True) -> ExItTrainer:
+        """Continue the run in ``out_dir`` from its checkpoint."""
+        payload = load_checkpoint(Path(out_dir) / CHECKPOINT_NAME)
+        cfg = TrainConfig.from_dict(payload["config"]).with_overrides(overrides)
+        return cls(cfg, out_dir, tensorboard=tensorboard, resume=payload)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def learners(self) -> list[Learner]:
+        """The apprentice (one learner)."""
+        return [self.learner]
+
+    @property
+    def wall_s(self) -> float:
+        """Training time so far, over all resumptions."""
+        return self.wall_offset + (time.perf_counter() - self._t0)
+
+    def finished(self) -> bool:
+        """The budget (rollout episodes or environment steps) is spent."""
+        cfg = self.cfg
+        return self.episode >= cfg.episodes or (cfg.total_steps is not None and self.env_steps >= cfg.total_steps)
+
+    def request_stop(self) -> None:
+        """End the run at the next state boundary (a rollout, a planned state, a gradient step), with a
+        checkpoint; the interrupted iteration's work so far is kept."""
+        self._stop = True
+
+    # ------------------------------------------------------------------ the loop
+    def run(self, callback: Callable[[Any], None] | None = None) -> RunResult:
+        """Train until the budget is spent or a stop is requested; ``callback(self)`` after every
+        rollout, planned state and fit (``self.phase`` says which phase runs)."""
+        self.wall_offset, self._t0 = self.wall_s, time.perf_counter()
+        status: Literal["finished", "interrupted"] = "finished"
+        self._callback = callback
+        try:
+            while True:
+                if self._eval_due() and not self._evaluate():
+                    status = "interrupted"
+                    break
+                if self.finished() or self._stop:
+                    status = "interrupted" if self._stop and not self.finished() else "finished"
+                    break
+                if not self._iterate():
+                    status = "interrupted"
+                    break
+            path = self.save()
+        finally:
+            self.recorder.flush()
+        return RunResult(status, self.episode, self.env_steps, self.updates, self.wall_s, path, self.last_eval)
+
+    def close(self) -> None:
+        """Close the log files."""
+        self.recorder.close()
+
+    def _tick(self, phase: str) -> None:
+        self.phase = phase
+        if self._callback is not None:
+            self._callback(self)
+
+    def _add(self, state: BuildState) -> None:
+        """Label ``state`` and add it to the dataset (the labels of the plan's states too)."""
+        key = state_key(state, self.env.config.mode)
+        if key in self.data:
+            return
+        label = self.labels.label(state)
+        obs = self.observer.observe(self.env.observe(state), state)
+        target = -1 if label.action is None else target_position(obs, label.action)
+        self.data.add(key, obs, target, label.value)
+
+    def _iterate(self) -> bool:
+        """One iteration; False when a stop interrupted it (its work so far is kept)."""
+        cfg = self.cfg
+        t0 = time.perf_counter()
+        planned0, solved0, sec0, lp0 = self.labels.planned, self.labels.solved, self.labels.seconds, self.labels.lp_solves
+        sums: dict[str, float] = {}
+        count = 0
+        if not self.seeded and cfg.exit_seed_plans:
+            budget = self.labels.budget
+            self.labels.budget = max(budget, cfg.exit_seed_budget)
+            try:
+                for g in self.gaps:
+                    if self._stop:
+                        return False
+                    task = make_gap(self.env.config.layout, g)
+                    self._add(BuildState(task.structure, task, 0, 0))
+                    self._tick("label")
+            finally:
+                self.labels.budget = budget
+            self.seeded = True
+            # the first rollouts already play the clone of the planner's solutions
+            done = self._fit(sums)
+            if done is None:
+                return False
+            count += done
+        visited: list[BuildState] = []
+        n = min(cfg.exit_rollouts, cfg.episodes - self.episode)
+        for _ in range(n):
+            if self._stop:
+                return False
+            visited += self._rollout()
+            self._tick("rollout")
+        for st in visited:
+            if self._stop:
+                return False
+            self._add(st)
+            self._tick("label")
+        done = self._fit(sums)
+        if done is None:
+            return False
+        count += done
+        self._tick("fit")
+        self.iteration += 1
+        row = {"iteration": self.iteration, "episode": self.episode, "env_steps": self.env_steps,
+               "updates": self.updates, "dataset": len(self.data),
+               "planned": self.labels.planned - planned0, "solved": self.labels.solved - solved0,
+               "plan_s": round(self.labels.seconds - sec0, 3), "plan_lp": self.labels.lp_solves - lp0,
+               "iteration_s": round(time.perf_counter() - t0, 3),
+               **{k: v / max(count, 1) for k, v in sums.items()}}
+        self.recorder.row("train.csv", row)
+        self.recorder.scalars("train", {k: float(v) for k, v in row.items()}, self.env_steps)
+        if self.episode % cfg.checkpoint_every < cfg.exit_rollouts and not self.finished():
+            self.save()
+        return True
+
+    def _fit(self, sums: dict[str, float]) -> int | None:
+        """``exit_updates`` gradient steps on the dataset (metrics summed into ``sums``); the steps
+        taken, or None when a stop interrupted the fit."""
+        cfg = self.cfg
+        self.phase = "fit"
+        count = 0
+        for _ in range(cfg.exit_updates if len(self.data) else 0):
+            if self._stop:
+                return None
+            idx = self.batch_rng.integers(0, len(self.data), size=min(cfg.learner.batch_size, len(self.data)))
+            batch = self.data.batch(idx).to(cfg.torch_device())
+            try:
+                metrics = self.learner.update(batch)
+            except FloatingPointError as exc:
+                raise ConfigError(str(exc)) from exc
+            self.updates += 1
+            count += 1
+            for k, v in metrics.items():
+                if np.isfinite(v):
+                    sums[k] = sums.get(k, 0.0) + v
+        return count
+
+    def _rollout(self) -> list[BuildState]:
+        """One episode of the sampled apprentice; the states it acted in."""
+        env = self.env
+        gap = int(self.rng.choice(self.gaps))
+        obs, info = env.reset(seed=int(self.rng.integers(2**31 - 1)), options={"gap": gap})
+        states: list[BuildState] = []
+        ret = 0.0
+        while True:
+            assert env.state is not None
+            states.append(env.state)
+            o = self.observer.observe(obs, env.state)
+            q = self._act(0, o, "explore", self.act_gen)
+            obs, r, term, trunc, info = env.step(self.observer.env_action(o, q))
+            ret += float(r)
+            self.env_steps += 1
+            if term or trunc:
+                break
+        self.episode += 1
+        row = {"episode": self.episode, "env_steps": self.env_steps, "updates": self.updates, "gap": gap,
+               "return": ret, "length": len(states), "success": int(info["success"]), "event": info["event"],
+               "wall_s": round(self.wall_s, 3)}
+        self.recorder.row("episodes.csv", row)
+        return states
+
+    def _eval_due(self) -> bool:
+        if self.last_eval_episode == self.episode:
+            return False
+        every = self.cfg.eval_every
+        return (every > 0 and self.episode > 0 and self.episode % every < self.cfg.exit_rollouts
+                and self.episode // every > max(self.last_eval_episode, 0) // every) or \
+            (self.finished() and self.episode > 0)
+
+    def _evaluate(self) -> bool:
+        cfg = self.cfg
+        self.phase = "eval"
+        gen_seed = (self.eval_seed + 1_000_003 * self.episode) % (2**63 - 1)
+        results = evaluate_policy(self.eval_env, self._act, self.gaps,
+                                  {"greedy": cfg.eval_greedy_episodes, "stochastic": cfg.eval_episodes},
+                                  shared_generators(gen_seed), observer=self.observer,
+                                  should_stop=lambda: self._stop)
+        if results is None:
+            return False
+        summary: dict[str, dict[int, float]] = {}
+        for policy, stats in results.items():
+            summary[policy] = {g: s.success_rate for g, s in stats.items()}
+            base = {"episode": self.episode, "env_steps": self.env_steps, "updates": self.updates, "policy": policy}
+            for g, st in stats.items():
+                self.recorder.row("eval.csv", {**base, "gaps": str(g), "episodes": st.episodes,
+                                               "success_rate": st.success_rate, "mean_return": st.mean_return,
+                                               "mean_length": st.mean_length})
+            buckets = bucket_rates(stats)
+            for name, rate in buckets.items():
+                self.recorder.row("eval.csv", {**base, "gaps": name, "episodes": "", "success_rate": rate})
+            self.recorder.scalars(f"eval_{policy}", {**{f"success_gap{g}": st.success_rate for g, st in stats.items()},
+                                                     **{f"success_{k}": v for k, v in buckets.items()}}, self.env_steps)
+        self.last_eval_episode = self.episode
+        self.last_eval = summary
+        self._tick("eval")
+        return True
+
+    # ------------------------------------------------------------------ checkpoints
+    def state_dict(self) -> dict[str, Any]:
+        """The whole run: networks, optimiser, dataset, label cache, counters and generators."""
+        return {
+            "format": CHECKPOINT_FORMAT,
+            "config": self.cfg.to_dict(),
+            "counters": {"episode": self.episode, "env_steps": self.env_steps, "iteration": self.iteration,
+                         "updates": self.updates, "seeded": self.seeded,
+                         "last_eval_episode": self.last_eval_episode, "wall_s": self.wall_s},
+            "rng": {"python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state(),
+                    "episodes": self.rng.bit_generator.state, "batch": self.batch_rng.bit_generator.state,
+                    "act": self.act_gen.get_state(), "env": self.env.np_random.bit_generator.state},
+            "agents": [{"learner": self.learner.state_dict(), "updates": self.updates}],
+            "exit": {"labels": self.labels.state_dict(), "data": self.data.state_dict()},
+            "last_eval": self.last_eval,
+            "records": self.recorder.offsets(),
+        }
+
+    def _load(self, payload: dict[str, Any]) -> None:
+        c = payload["counters"]
+        self.episode, self.env_steps = int(c["episode"]), int(c["env_steps"])
+        self.iteration, self.updates, self.seeded = int(c["iteration"]), int(c["updates"]), bool(c["seeded"])
+        self.last_eval_episode, self.wall_offset = int(c["last_eval_episode"]), float(c["wall_s"])
+        rng = payload["rng"]
+        random.setstate(rng["python"])
+        np.random.set_state(rng["numpy"])
+        torch.set_rng_state(rng["torch"])
+        self.rng.bit_generator.state = rng["episodes"]
+        self.batch_rng.bit_generator.state = rng["batch"]
+        self.act_gen.set_state(rng["act"])
+        gen = np.random.default_rng()
+        gen.bit_generator.state = rng["env"]
+        self.env.np_random = gen
+        try:
+            self.learner.load_state_dict(payload["agents"][0]["learner"])
+        except (RuntimeError, KeyError, ValueError) as exc:
+            first = str(exc).splitlines()[0]
+            raise ConfigError(f"the checkpoint's networks do not match the configuration: {first}") from exc
+        self.labels.load_state_dict(payload["exit"]["labels"])
+        self.data.load_state_dict(payload["exit"]["data"])
+        self.last_eval = payload.get("last_eval", {})
+        self.recorder.truncate(payload["records"])
+
+    def save(self, path: Path | None = None) -> Path:
+        """Write the checkpoint atomically; returns its path (default ``out_dir/checkpoint.pt``)."""
+        path = path or self.out_dir / CHECKPOINT_NAME
+        save_checkpoint(path, self.state_dict())
+        return path
+
+
+__all__ = ["ExItTrainer", "Label", "LabelledStates", "PlannerLabels", "state_key", "target_position"]

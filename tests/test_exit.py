@@ -1,0 +1,174 @@
+"""Expert iteration: the apprentice's losses by hand, the planner's labels from mid-episode states, the
+dataset, resume, bad values, and that it learns the quick task on every seed."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("torch")
+
+from drystone.agents import ExItBatch, ExpertIteration, GridCodec, GridObservation, LearnerConfig  # noqa: E402
+from drystone.agents.codecs import Observations  # noqa: E402
+from drystone.envs import AssemblyEnv, make_config  # noqa: E402
+from drystone.game import BuildState  # noqa: E402
+from drystone.train.config import ConfigError  # noqa: E402
+from drystone.train.environments import Observer  # noqa: E402
+from drystone.train.exit import ExItTrainer, LabelledStates, PlannerLabels, state_key, target_position  # noqa: E402
+from drystone.train.presets import get_preset  # noqa: E402
+from drystone.train.records import read_csv  # noqa: E402
+from drystone.train.runs import make_trainer, resume_trainer  # noqa: E402
+
+
+class _Fixed(torch.nn.Module):
+    """Logits (or values) given by hand, with one parameter so the optimiser has something to step."""
+
+    def __init__(self, out: torch.Tensor) -> None:
+        super().__init__()
+        self.out = torch.nn.Parameter(out.clone())
+
+    def forward(self, obs: Observations) -> torch.Tensor:
+        return self.out
+
+
+def test_losses_by_hand() -> None:
+    # two states, two legal actions each; logits (0, ln 3): π = (1/4, 3/4)
+    logits = torch.tensor([[0.0, math.log(3.0)], [0.0, math.log(3.0)]])
+    value = torch.tensor([0.0, 0.0])  # σ = 1/2
+    learner = ExpertIteration(_Fixed(logits), _Fixed(value), LearnerConfig(weight_decay=0.0), value_coef=0.5)
+    obs = Observations(torch.zeros(2, 1), torch.ones(2, 2, dtype=torch.bool), None)
+    # targets: action 0 for the first state, none for the second; values 1 and 0
+    batch = ExItBatch(obs, torch.tensor([0, -1]), torch.tensor([1.0, 0.0]))
+    lp, lv, m = learner.losses(batch)
+    assert lp.item() == pytest.approx(math.log(4.0))  # −log(1/4), the second state has no target
+    assert lv.item() == pytest.approx(math.log(2.0))  # BCE at σ = 1/2 for either target
+    assert m["accuracy"] == 0.0  # the mode is action 1
+    before = learner.actor.out.detach().clone()
+    learner.update(batch)
+    after = learner.actor.out.detach()
+    assert after[0, 0] > before[0, 0] and after[0, 1] < before[0, 1]  # towards the target
+    assert torch.equal(after[1], before[1])  # no policy target, no gradient
+
+
+def test_non_finite_loss_stops_with_a_clear_error() -> None:
+    learner = ExpertIteration(_Fixed(torch.tensor([[float("nan"), 0.0]])), _Fixed(torch.zeros(1)), LearnerConfig())
+    obs = Observations(torch.zeros(1, 1), torch.ones(1, 2, dtype=torch.bool), None)
+    with pytest.raises(FloatingPointError, match="not finite"):
+        learner.update(ExItBatch(obs, torch.tensor([0]), torch.tensor([1.0])))
+
+
+def test_planner_labels_a_mid_episode_state_and_the_states_of_its_plan() -> None:
+    env = AssemblyEnv(make_config("exp5.3"))
+    env.reset(options={"gap": 5})
+    assert env.state is not None
+    labels = PlannerLabels(env, budget=20.0, algorithm="portfolio", seed=0)
+    root = labels.label(env.state)
+    assert root.action is not None and root.value == 1.0
+    planned = labels.planned
+    # follow the labels: every state on the plan is labelled already (no new planner call) and the
+    # episode they make is a success
+    for _ in range(20):
+        assert env.state is not None
+        lab = labels.label(env.state)
+        assert lab.action is not None and env._mask[lab.action]
+        _, _, term, _, info = env.step(lab.action)
+        if term:
+            break
+    assert info["success"] and labels.planned == planned
+    # a mid-episode state with a hold, off the plan: planned from there
+    env.reset(options={"gap": 5})
+    mask = env._mask
+    other = next(int(a) for a in np.flatnonzero(mask) if a != root.action)
+    _, _, term, _, _ = env.step(other)
+    if not term:
+        assert env.state is not None and any(h >= 0 for h in env.state.structure.holds)
+        lab = labels.label(env.state)
+        assert labels.planned == planned + 1
+        assert lab.value in (0.0, 1.0)
+        if lab.action is not None:
+            assert env._mask[lab.action]
+
+
+def test_dataset_keeps_unique_states_and_round_trips() -> None:
+    codec = GridCodec((2, 3, 3), n_actions=10, channel_scale=np.array([1.0, 1.0]))
+    data = LabelledStates(codec, capacity=2)
+    mask = np.zeros(10, np.int8)
+    mask[[2, 5, 7]] = 1
+    obs = GridObservation(np.ones((2, 3, 3), np.float32), mask)
+    data.add(("a",), obs, 1, 1.0)
+    data.add(("a",), obs, 2, 0.0)  # the same state: kept once, first label wins
+    data.add(("b",), obs, 2, 0.0)
+    data.add(("c",), obs, 0, 1.0)  # over capacity: the oldest goes
+    assert len(data) == 2 and ("a",) not in data and ("c",) in data
+    b = data.batch(np.array([0, 1]))
+    assert b.obs.actions is not None and b.obs.actions[0].tolist() == [2, 5, 7]
+    copy = LabelledStates(codec, capacity=2)
+    copy.load_state_dict(data.state_dict())
+    assert copy.keys == data.keys and copy.target[:2].tolist() == data.target[:2].tolist()
+    assert target_position(obs, 5) == 1 and target_position(obs, 3) == -1
+
+
+def test_state_key_tells_gaps_and_holds_apart() -> None:
+    cfg = make_config("exp5.3")
+    a, b = cfg.layout.make(3), cfg.layout.make(4)
+    ka = state_key(BuildState(a.structure, a, 0, 0), "last")
+    kb = state_key(BuildState(b.structure, b, 0, 0), "last")
+    assert ka != kb
+    assert ka == state_key(BuildState(a.structure, cfg.layout.make(3), 0, 0), "last")
+    assert ka != state_key(BuildState(a.structure, a, 1, 0), "last")
+
+
+def test_bad_values_are_one_line_errors() -> None:
+    base = get_preset("quick-exit")
+    for item, word in [("exit_label_budget=0", "exit_label_budget"), ("exit_label_algo=nope", "exit_label_algo"),
+                       ("training=decentral", "training=central"), ("demos=bc", "demos=none"),
+                       ("exit_rollouts=0", "exit_rollouts"), ("seed=-1", "seed"), ("lr=nan", "lr"),
+                       ("lr=inf", "lr")]:
+        with pytest.raises(ConfigError, match=word):
+            base.with_overrides([item])
+
+
+def test_resume_continues_like_an_uninterrupted_run(tmp_path) -> None:
+    cfg = get_preset("quick-exit").with_overrides(["episodes=24", "eval_every=8", "exit_rollouts=4",
+                                                   "exit_updates=10", "checkpoint_every=4", "threads=1"])
+    whole = make_trainer(cfg, tmp_path / "whole", tensorboard=False)
+    whole.run()
+    whole.close()
+    part = make_trainer(cfg, tmp_path / "part", tensorboard=False)
+
+    def stop_after_three_iterations(tr: ExItTrainer) -> None:  # Ctrl-C, between two iterations
+        if tr.phase == "fit" and tr.iteration == 2:
+            tr.request_stop()
+
+    assert part.run(stop_after_three_iterations).status == "interrupted"
+    part.close()
+    again = resume_trainer(tmp_path / "part", tensorboard=False)
+    assert isinstance(again, ExItTrainer) and again.labels.planned == part.labels.planned
+    again.run()
+    again.close()
+    for name in ("episodes.csv", "eval.csv"):
+        drop = ("wall_s",)
+        rows = [{k: v for k, v in r.items() if k not in drop} for r in read_csv(tmp_path / "whole" / name)]
+        rows2 = [{k: v for k, v in r.items() if k not in drop} for r in read_csv(tmp_path / "part" / name)]
+        assert rows == rows2, name
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_exit_learns_the_quick_task(tmp_path, seed) -> None:
+    """Expert iteration reaches ≥ 80 % greedy success on both gaps of ``quick`` on every seed."""
+    cfg = get_preset("quick-exit").with_overrides([f"seed={seed}", "threads=1"])
+    tr = make_trainer(cfg, tmp_path, tensorboard=False)
+    result = tr.run()
+    tr.close()
+    greedy = result.last_eval["greedy"]
+    assert sum(greedy.values()) / len(greedy) >= 0.8, (seed, greedy)
+
+
+def test_observer_is_shared_with_the_other_learners() -> None:
+    env = AssemblyEnv(make_config("quick"))
+    obs = Observer.for_env(env, "oi")
+    assert isinstance(obs.codec, GridCodec)
