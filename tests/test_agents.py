@@ -454,3 +454,185 @@ def test_graph_network_one_value_per_action_node():
     sac = build_learner("sac", codec, NetworkConfig(gnn_layers=2, gnn_hidden=8), LearnerConfig())
     k = sac.act(codec.collate([samples[0][0]]), "sample", torch.Generator().manual_seed(0))
     assert 0 <= int(k) < samples[0][0].n_actions
+
+
+# ------------------------------------------------------------------ the fast update equals the plain one
+def random_grid_batch(seed, b=16, shape=(6, 13, 11), n=500):
+    """A transition batch of random 0/1 grids, ~15 legal actions per state, ~30 % terminal."""
+    gen = torch.Generator().manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    terminal = rng.random(b) < 0.3
+
+    def observations(dead):
+        masks = rng.random((b, n)) < 0.03
+        masks[:, rng.integers(n)] = True
+        masks[dead] = False
+        actions, mask = GridCodec.candidates(masks)
+        return Observations(torch.rand(b, *shape, generator=gen).round(), mask, actions)
+
+    obs, nxt = observations(np.zeros(b, bool)), observations(terminal)
+    action = torch.from_numpy((rng.random(b) * obs.mask.sum(1).numpy()).astype(np.int64))
+    reward = torch.from_numpy(rng.normal(size=b).astype(np.float32))
+    return TransitionBatch(obs, action, reward, nxt, torch.from_numpy(terminal))
+
+
+def grid_sac(seed=0):
+    """A small dueling, batch-normalised SAC whose targets differ from its critics."""
+    torch.manual_seed(seed)
+    sac = build_learner("sac", GridCodec((6, 13, 11), 500), small_net(channels=4, fc_width=8),
+                        LearnerConfig(batch_size=16, lr=1e-3, tau=0.1, max_grad_norm=0.05, critic_max_grad_norm=0.5))
+    with torch.no_grad():
+        for p in sac.targets.parameters():
+            p.add_(0.05 * torch.randn(p.shape))
+    return sac
+
+
+def mismatch(a, b, ma, mb):
+    """Largest difference between two learners' metrics (relative) and state (absolute)."""
+    metrics = max(abs(ma[k] - mb[k]) / max(1.0, abs(mb[k])) for k in mb)
+    sa, sb = a.state_dict()["modules"], b.state_dict()["modules"]
+    assert sa.keys() == sb.keys() and list(ma) == list(mb)
+    state = max(float((sa[k].double() - sb[k].double()).abs().max()) for k in sa)
+    return max(metrics, state)
+
+
+def test_sac_update_equals_the_reference_update():
+    """Three updates of the optimised ``update`` and of ``_reference_update`` (the plain code path:
+    separate forwards, one backward per critic, torch's NAdam, autograd of the output layers) from
+    the same learner: losses, metrics, parameters, BatchNorm statistics and targets agree to 1e-6."""
+    import copy
+
+    fast = grid_sac()
+    ref = copy.deepcopy(fast)
+    for i in range(3):
+        batch = random_grid_batch(i)
+        m_fast, m_ref = fast.update(batch), ref._reference_update(batch)
+        for key in ("critic_loss_0", "critic_loss_1", "actor_loss", "alpha_loss"):
+            assert m_fast[key] == pytest.approx(m_ref[key], rel=1e-6, abs=1e-7), (i, key)
+        assert mismatch(fast, ref, m_fast, m_ref) < 1e-6, i
+    for o_fast, o_ref in zip([fast.opt_actor, *fast.opt_critics], [ref.opt_actor, *ref.opt_critics]):
+        for s_fast, s_ref in zip(o_fast.state.values(), o_ref.state.values()):
+            assert float(s_fast["step"]) == float(s_ref["step"]) == 3.0
+            assert torch.allclose(s_fast["exp_avg_sq"], s_ref["exp_avg_sq"], rtol=1e-4, atol=1e-12)
+
+
+def test_the_update_comparison_catches_a_swapped_target_critic():
+    """The comparison above can fail: bootstrapping from the online critics instead of the targets
+    moves the losses by far more than its tolerance."""
+    import copy
+
+    good = grid_sac()
+    swapped = copy.deepcopy(good)
+    swapped.targets = swapped.critics        # g(s′) in place of g′(s′)
+    batch = random_grid_batch(0)
+    m_ref, m_swapped = good._reference_update(batch), swapped.update(batch)
+    assert abs(m_swapped["critic_loss_0"] - m_ref["critic_loss_0"]) > 1e-3
+    assert mismatch(swapped, good, m_swapped, m_ref) > 1e-3
+
+
+@pytest.mark.parametrize("block", ["parallel", "serial"])
+def test_blocked_nadam_equals_torch_nadam_and_shares_its_state_dict(block, monkeypatch):
+    from drystone.agents import common
+    from drystone.agents.common import BLOCK_ELEMENTS, SERIAL_BLOCK_ELEMENTS, BlockedNAdam
+
+    size = BLOCK_ELEMENTS if block == "parallel" else SERIAL_BLOCK_ELEMENTS
+    monkeypatch.setattr(common, "block_elements", lambda: size)
+    shapes = [(3 * size // 64 + 5, 64), (7,), (4, 3, 3, 3), ()]
+    for wd, decoupled in [(1e-4, False), (0.0, False), (1e-2, True)]:
+        torch.manual_seed(0)
+        ps = [nn.Parameter(torch.randn(s)) for s in shapes]
+        qs = [nn.Parameter(p.detach().clone()) for p in ps]
+        plain = torch.optim.NAdam(ps, lr=1e-3, weight_decay=wd, decoupled_weight_decay=decoupled, foreach=True)
+        blocked = BlockedNAdam(qs, lr=1e-3, weight_decay=wd, decoupled_weight_decay=decoupled, foreach=True)
+        for step in range(3):
+            for p, q in zip(ps, qs):
+                g = torch.randn(p.shape)
+                if p.dim() == 4 and step == 1:      # a channels-last gradient takes the unblocked path
+                    g = g.contiguous(memory_format=torch.channels_last)
+                p.grad, q.grad = g.clone(), g.clone()
+            qs[1].grad = ps[1].grad = None if step == 2 else ps[1].grad    # a parameter without gradient
+            plain.step()
+            blocked.step()
+        assert all(torch.equal(p, q) for p, q in zip(ps, qs)), (wd, decoupled)
+        a, b = plain.state_dict(), blocked.state_dict()
+        assert a["state"].keys() == b["state"].keys()
+        for i in a["state"]:
+            assert all(torch.equal(a["state"][i][k], b["state"][i][k]) for k in a["state"][i])
+        again = torch.optim.NAdam(qs, lr=1e-3, weight_decay=wd, decoupled_weight_decay=decoupled, foreach=True)
+        again.load_state_dict(blocked.state_dict())            # either loads the other's
+        for p, q in zip(ps, qs):
+            p.grad = q.grad = torch.ones(p.shape)
+        plain.step()
+        again.step()
+        assert all(torch.equal(p, q) for p, q in zip(ps, qs))
+
+
+@pytest.mark.parametrize("kind", ["policy", "dueling", "legal", "plain"])
+def test_fast_network_paths_equal_plain_autograd(kind):
+    """Stacked trunks, channels-last convolutions and the output layer's own backward give the
+    outputs, gradients and BatchNorm statistics of the plain modules (train and eval mode)."""
+    import copy
+
+    from drystone.agents.networks import forward_many, plain_kernels
+
+    shape, n = (6, 13, 11), 300
+    cfg = {"policy": small_net(), "dueling": small_net(), "legal": small_net(dueling_mean="legal"),
+           "plain": small_net(dueling=False)}[kind]
+    torch.manual_seed(0)
+    nets = [PolicyCNN(shape, n, cfg) if kind == "policy" else QCNN(shape, n, cfg) for _ in range(3)]
+    batch = random_grid_batch(1, b=7, shape=shape, n=n).obs
+    for training in (True, False):
+        for net in nets:
+            net.train(training)
+        ref = copy.deepcopy(nets)
+        weights = torch.randn(len(nets), *batch.actions.shape)
+        outs = forward_many(nets, batch)
+        sum((w * o).sum() for w, o in zip(weights, outs)).backward()
+        with plain_kernels(*ref):
+            plain = [r(batch) for r in ref]
+            sum((w * o).sum() for w, o in zip(weights, plain)).backward()
+        for o, r in zip(outs, plain):
+            assert torch.allclose(o, r, rtol=1e-5, atol=1e-6)
+        for net, r in zip(nets, ref):
+            for (name, p), q in zip(net.named_parameters(), r.parameters()):
+                diff, scale = float((p.grad - q.grad).abs().max()), float(q.grad.abs().max())
+                assert diff <= 1e-5 * scale, (training, name, diff, scale)
+                p.grad = q.grad = None
+            for b1, b2 in zip(net.buffers(), r.buffers()):
+                assert torch.allclose(b1.float(), b2.float(), rtol=1e-5, atol=1e-7)
+
+
+def test_clip_and_norm_equals_clip_grad_norm():
+    from drystone.agents.common import clip_and_norm
+
+    for max_norm in (None, 0.1, 100.0):
+        torch.manual_seed(0)
+        a, b = nn.Linear(5, 3), nn.Linear(5, 3)
+        b.load_state_dict(a.state_dict())
+        x = torch.randn(4, 5)
+        a(x).sum().backward()
+        b(x).sum().backward()
+        norm = clip_and_norm(a, max_norm)
+        ref = torch.nn.utils.clip_grad_norm_(list(b.parameters()), max_norm if max_norm is not None else math.inf)
+        assert norm == pytest.approx(float(ref), rel=1e-6)
+        assert all(torch.equal(p.grad, q.grad) for p, q in zip(a.parameters(), b.parameters()))
+
+
+def test_configure_threads_before_and_after_importing_torch():
+    import subprocess
+    import sys
+
+    before = ("import os, sys\nfrom drystone.threads import configure_threads\n"
+              "os.environ.pop('OMP_WAIT_POLICY', None)\n"
+              "n = configure_threads(1)\nassert 'torch' not in sys.modules\n"
+              "import torch\n"
+              "print(n, os.environ['OMP_NUM_THREADS'], os.environ['OMP_WAIT_POLICY'], torch.get_num_threads())")
+    after = ("import torch\nfrom drystone.threads import configure_threads\n"
+             "print(configure_threads(1), torch.get_num_threads())")
+    out = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+           for code in (before, after)]
+    assert out == [["1", "1", "PASSIVE", "1"], ["1", "1"]]
+    from drystone.threads import configure_threads
+
+    with pytest.raises(ValueError, match=">= 1"):
+        configure_threads(0)

@@ -172,3 +172,20 @@ def test_observer_is_shared_with_the_other_learners() -> None:
     env = AssemblyEnv(make_config("quick"))
     obs = Observer.for_env(env, "oi")
     assert isinstance(obs.codec, GridCodec)
+
+
+def test_a_run_trained_on_some_gaps_is_evaluated_on_all(tmp_path, capsys) -> None:
+    from drystone.cli import main
+
+    cfg = get_preset("quick-exit").with_overrides(["train_gaps=1,1", "episodes=8", "eval_every=0",
+                                                   "exit_updates=5", "exit_rollouts=4"])
+    tr = make_trainer(cfg, tmp_path, tensorboard=False)
+    assert isinstance(tr, ExItTrainer) and tr.train_gaps == [1] and tr.gaps == [1, 2]
+    result = tr.run()
+    tr.close()
+    assert set(result.last_eval["greedy"]) == {1, 2}  # evaluated on the gap it never saw too
+    assert {r["gap"] for r in read_csv(tmp_path / "episodes.csv")} == {"1"}
+    assert main(["eval", str(tmp_path), "--gaps", "2", "--episodes", "1", "--json"]) == 0
+    assert '"success_rate": {"2":' in capsys.readouterr().out
+    with pytest.raises(ConfigError, match="train_gaps"):
+        make_trainer(cfg.with_overrides(["train_gaps=5,6"]), tmp_path / "other", tensorboard=False)

@@ -62,13 +62,15 @@ def test_behaviour_cloning_fits_the_demonstrated_actions(tmp_path):
 def test_demos_seed_the_buffer_and_clone_the_actor(tmp_path):
     cfg = tiny("demos=both", "bc_updates=100", "total_steps=20", "eval_every=0")
     trainer = Trainer(cfg, tmp_path / "run", tensorboard=False)
+    assert trainer.demos_pending and trainer.agents[0].buffer.added == 0  # planned when the run starts
+    phases: list[str] = []
+    result = trainer.run(lambda t: phases.append(t.phase))
+    assert phases[:3] == ["demos 1/2", "demos 2/2", "cloning"] and not trainer.demos_pending
     demos = read_csv(tmp_path / "run" / "demos.csv")
     n = sum(int(r["transitions"]) for r in demos)
     assert [int(r["gap"]) for r in demos] == [1, 2] and n > 0
-    assert trainer.agents[0].buffer.added == n  # before any environment step
     pre = read_csv(tmp_path / "run" / "pretrain.csv")[0]
     assert float(pre["accuracy"]) == 1.0 and int(pre["demonstrations"]) == n
-    result = trainer.run()
     trainer.close()
     evals = read_csv(tmp_path / "run" / "eval.csv")
     first = [r for r in evals if r["episode"] == "0" and r["policy"] == "greedy" and r["gaps"] in ("1", "2")]
@@ -77,9 +79,24 @@ def test_demos_seed_the_buffer_and_clone_the_actor(tmp_path):
     assert trainer.agents[0].buffer.added == n + result.env_steps
 
 
+def test_ctrl_c_while_planning_demos_leaves_a_resumable_checkpoint(tmp_path):
+    cfg = tiny("demos=both", "bc_updates=10", "total_steps=10", "eval_every=0")
+    trainer = Trainer(cfg, tmp_path / "run", tensorboard=False)
+    result = trainer.run(lambda t: t.request_stop())  # Ctrl-C after the first planned gap
+    trainer.close()
+    assert result.status == "interrupted" and result.env_steps == 0
+    assert (tmp_path / "run" / "checkpoint.pt").exists() and (tmp_path / "run" / "config.json").exists()
+    again = Trainer.resume(tmp_path / "run", tensorboard=False)
+    assert again.demos_pending
+    done = again.run()
+    again.close()
+    assert done.status == "finished" and len(read_csv(tmp_path / "run" / "demos.csv")) == 2
+
+
 def test_demo_buffer_only_leaves_the_actor_alone(tmp_path):
     a = Trainer(tiny("total_steps=10"), tmp_path / "a", tensorboard=False)
     b = Trainer(tiny("total_steps=10", "demos=buffer"), tmp_path / "b", tensorboard=False)
+    assert b._use_demonstrations()  # what run() does first
     for pa, pb in zip(a.agents[0].learner.actor.parameters(), b.agents[0].learner.actor.parameters()):
         assert torch.equal(pa, pb)
     assert len(a.agents[0].buffer) == 0 < len(b.agents[0].buffer)

@@ -349,3 +349,31 @@ def test_sac_learns_the_quick_task(tmp_path, seed):
     greedy = result.last_eval["greedy"]
     rate = sum(greedy.values()) / len(greedy)
     assert rate >= 0.8, (seed, greedy, time.perf_counter() - t0)
+
+
+def test_train_gaps_restrict_the_episodes_not_the_evaluation(tmp_path):
+    cfg = get_preset("quick-sac").with_overrides(["train_gaps=2,2", "episodes=6", "eval_every=0", "eval_episodes=1",
+                                                  "channels=4", "batch_size=4"])
+    tr = Trainer(cfg, tmp_path, tensorboard=False)
+    result = tr.run()
+    tr.close()
+    assert {r["gap"] for r in read_csv(tmp_path / "episodes.csv")} == {"2"}
+    assert set(result.last_eval["greedy"]) == {1, 2}
+
+
+def test_critic_warmup_keeps_the_cloned_actor_while_the_critics_learn(tmp_path):
+    import torch
+
+    cfg = get_preset("quick-sac").with_overrides(["demos=bc", "bc_updates=20", "critic_warmup=1000", "total_steps=40",
+                                                  "eval_every=0", "channels=4", "batch_size=8", "learning_starts=8"])
+    tr = Trainer(cfg, tmp_path, tensorboard=False)
+    assert tr._use_demonstrations()
+    actor0 = [p.detach().clone() for p in tr.agents[0].learner.actor.parameters()]
+    critic0 = [p.detach().clone() for p in tr.agents[0].learner.critics[0].parameters()]
+    tr.run()
+    tr.close()
+    assert tr.updates > 0
+    assert all(torch.equal(a, b) for a, b in zip(actor0, tr.agents[0].learner.actor.parameters()))
+    assert not all(torch.equal(a, b) for a, b in zip(critic0, tr.agents[0].learner.critics[0].parameters()))
+    with pytest.raises(ConfigError, match="critic_warmup"):
+        get_preset("quick-a2c").with_overrides(["critic_warmup=10"])

@@ -25,6 +25,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line on ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     args = build_parser().parse_args(argv)
+    # before any command imports torch: one OpenMP thread per core, sleeping when idle (spinning workers
+    # starved a busy 2-core machine: 268 ms against 25 ms a CNN step; drystone.threads); a run's own
+    # ``threads`` setting then sets the count
+    from drystone.threads import configure_threads
+
+    configure_threads(None)
     try:
         return int(args.func(args))
     except KeyboardInterrupt:

@@ -13,7 +13,7 @@ policy target) and value targets ``z ∈ [0, 1]`` (1: the expert completed the b
     l_V &= \text{mean}_b\, \text{BCE}(σ(v(s_b)), z_b) \\
     l &= l_π + c_V\, l_V
 
-minimised by one NAdam step over both networks (each clipped to ``max_grad_norm``).  ``π`` is the
+minimised by one Adam step (fused kernel) over both networks (each clipped to ``max_grad_norm``).  ``π`` is the
 masked categorical of the actor's logits (the same actor networks as SAC and A2C: the CNN or the GNN),
 ``v`` a value network (``ValueCNN``; for graphs a ``GraphNet`` whose per-action outputs are averaged
 over the legal actions) read through a sigmoid as the probability that the bridge can still be
@@ -71,8 +71,11 @@ class ExpertIteration:
         self.value = value
         self.cfg = cfg
         self.value_coef = value_coef
-        self.opt = torch.optim.NAdam(
-            [*actor.parameters(), *value.parameters()], lr=cfg.lr, weight_decay=cfg.weight_decay
+        # Adam with the fused kernel: the action head of a large action set has millions of weights
+        # (exp 5.3: 64 512 × 64), and a step of the unfused NAdam over them cost 90 ms of a 200 ms update
+        # on the 2-core machine, the fused Adam 11 ms
+        self.opt = torch.optim.Adam(
+            [*actor.parameters(), *value.parameters()], lr=cfg.lr, weight_decay=cfg.weight_decay, fused=True
         )
         # the name behaviour cloning (drystone.agents.bc) steps the actor with
         self.opt_actor = self.opt

@@ -92,15 +92,16 @@ def cmd_plan(args: argparse.Namespace) -> int:
         return 2
     from drystone.envs.registration import make_config
     from drystone.game.replay import replay
-    from drystone.plan.planner import gap_task, layout_gaps, plan_gap
+    from drystone.plan.planner import plan_gap
     from drystone.sim.episode_file import write_episode
+    from drystone.tasks.layouts import gap_range, make_gap
 
     try:
         cfg = make_config(args.setup)
     except KeyError as exc:
         print(f"drystone plan: {exc.args[0]}", file=sys.stderr)
         return 2
-    lo, hi = layout_gaps(cfg.layout) or (None, None)
+    lo, hi = gap_range(cfg.layout) or (None, None)
     if lo is None or hi is None or not lo <= args.gap <= hi:
         print(f"drystone plan: --gap must be in {lo}..{hi} for setup {args.setup}", file=sys.stderr)
         return 2
@@ -117,7 +118,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         try:
             from drystone.train.guide import load_guide
 
-            guide = load_guide(args.guide, task=gap_task(cfg.layout, args.gap))
+            guide = load_guide(args.guide, task=make_gap(cfg.layout, args.gap))
         except ImportError as exc:
             print(f"drystone plan: --guide needs torch ({exc.name} is missing): pip install 'drystone[graph]'",
                   file=sys.stderr)

@@ -212,23 +212,24 @@ def cmd_eval(args: argparse.Namespace) -> int:
         path = path / CHECKPOINT_NAME
     if args.episodes < 0:
         return _error("eval", f"--episodes must be >= 0, got {args.episodes}")
+    want: list[int] | None = None
+    if args.gaps is not None:
+        from drystone.train.experiments import parse_seeds
+
+        try:
+            want = parse_seeds(args.gaps)
+        except ValueError:
+            return _error("eval", f"--gaps {args.gaps!r}: write N, LO-HI or a comma-separated list (e.g. 1-4,7)")
     try:
         policy = load_policy(path)
     except (ConfigError, FileNotFoundError) as exc:
         return _error("eval", str(exc))
     if not policy.gaps:
         return _error("eval", "the checkpoint's layout has no gaps to evaluate")
-    gaps = list(policy.gaps)
-    if args.gaps is not None:
-        from drystone.train.experiments import parse_seeds
-
-        try:
-            gaps = parse_seeds(args.gaps)
-        except ValueError:
-            return _error("eval", f"--gaps {args.gaps!r}: write N, LO-HI or a comma-separated list (e.g. 1-4,7)")
-        bad = [g for g in gaps if g not in policy.gaps]
-        if bad:
-            return _error("eval", f"--gaps {args.gaps}: the checkpoint's gaps are {policy.gaps[0]}..{policy.gaps[-1]}")
+    gaps = list(policy.gaps) if want is None else want
+    bad = [g for g in gaps if g not in policy.gaps]
+    if bad:
+        return _error("eval", f"--gaps {args.gaps}: the checkpoint's gaps are {policy.gaps[0]}..{policy.gaps[-1]}")
     if (args.address or args.ray_temp) and not args.ray:
         return _error("eval", "--address and --ray-temp go with --ray")
     results: dict[str, Any]

@@ -20,8 +20,6 @@ from drystone.plan.planner import (
     GapPlan,
     PlanResult,
     check_gaps,
-    gap_task,
-    layout_gaps,
     plan,
     plan_actions,
     plan_episode,
@@ -32,6 +30,6 @@ from drystone.plan.search import BeamSearch, Child, Expander, Heuristic, Move, P
 
 __all__ = [
     "MCTS", "PORTFOLIO", "SEARCHES", "BeamSearch", "Child", "Expander", "GapPlan", "Heuristic", "Move", "Plan",
-    "PlanResult", "SearchProblem", "SearchStats", "Searcher", "check_gaps", "gap_task", "get_search",
-    "layout_gaps", "plan", "plan_actions", "plan_episode", "plan_gap", "register_search",
+    "PlanResult", "SearchProblem", "SearchStats", "Searcher", "check_gaps", "get_search",
+    "plan", "plan_actions", "plan_episode", "plan_gap", "register_search",
 ]

@@ -14,7 +14,8 @@ import numpy as np
 
 from drystone.envs.central import AssemblyEnv
 from drystone.envs.core import EnvConfig
-from drystone.plan.planner import gap_task, layout_gaps, plan, plan_actions
+from drystone.plan.planner import plan, plan_actions
+from drystone.tasks.layouts import gap_range, make_gap
 
 
 @dataclass(frozen=True)
@@ -43,10 +44,10 @@ def demonstrations(
         RuntimeError: a planned action is not legal in the environment (a bug; never expected).
     """
     env = AssemblyEnv(config)
-    if layout_gaps(config.layout) is None:
+    if gap_range(config.layout) is None:
         raise ValueError("demonstrations need a layout with gaps (make(gap))")
     for gap in gaps:
-        task = gap_task(config.layout, gap)
+        task = make_gap(config.layout, gap)
         result = plan(task.structure, config.block_shapes, mode=config.mode, start_ground=task.start_ground,
                       budget=budget, seed=seed, max_blocks=config.max_blocks)
         if result.plan is None:

@@ -15,14 +15,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from drystone.game.rules import apply
 from drystone.plan.registry import PORTFOLIO, Prior, SearchProblem, Value, get_search, searchers
 from drystone.plan.search import Mode, Move, Plan, SearchStats
-from drystone.sim.episode import EpisodeSpec
+from drystone.sim.episode import Action, EpisodeSpec
 from drystone.sim.physics import StaticsSolver
 from drystone.sim.recording import EpisodeRecorder
 from drystone.sim.shapes import Shape
 from drystone.sim.structure import Structure
-from drystone.tasks.layouts import Layout, Task, gap_range, make_gap
+from drystone.tasks.layouts import gap_range, make_gap
 
 Algorithm = str
 """The name of a registered search (:data:`drystone.plan.registry.SEARCHES`): ``"portfolio"``,
@@ -110,22 +111,6 @@ def plan(
 
 
 # ------------------------------------------------------------------------------- one gap of a setup
-# The layout attributes a gap needs (``gaps``, ``make``) are read here and nowhere else in the planner.
-def layout_gaps(layout: Layout) -> tuple[int, int] | None:
-    """The inclusive gap range ``(lo, hi)`` (side lengths) of a layout whose tasks are made per gap
-    (a :class:`~drystone.tasks.layouts.GapLayout`); ``None`` for any other layout."""
-    return gap_range(layout)
-
-
-def gap_task(layout: Layout, gap: int) -> Task:
-    """The task of gap ``gap`` (side lengths) of a layout with gaps (:func:`layout_gaps`).
-
-    Raises:
-        ValueError: the layout has no gaps, or (from the layout) ``gap`` is outside its range.
-    """
-    return make_gap(layout, gap)
-
-
 def check_gaps(setup: str, gaps: Sequence[int]) -> None:
     """Raise ``ValueError`` (one line) when ``setup`` is unknown, has no gap range, or a gap is outside it."""
     from drystone.envs.registration import make_config
@@ -134,7 +119,7 @@ def check_gaps(setup: str, gaps: Sequence[int]) -> None:
         layout = make_config(setup).layout
     except KeyError as exc:
         raise ValueError(exc.args[0]) from None
-    span = layout_gaps(layout)
+    span = gap_range(layout)
     if span is None:
         raise ValueError(f"setup {setup!r} has no gap range to plan over")
     lo, hi = span
@@ -210,7 +195,7 @@ def plan_gap(setup: str, gap: int, mode: str = "last", budget: float = 60.0, see
     if not math.isfinite(budget) or budget <= 0:
         raise ValueError(f"the budget must be a positive number of seconds, got {budget}")
     cfg = make_config(setup)
-    task = gap_task(cfg.layout, gap)
+    task = make_gap(cfg.layout, gap)
     result = plan(task.structure, cfg.block_shapes, mode=mode, start_ground=task.start_ground,  # type: ignore[arg-type]
                   budget=budget, seed=seed, algorithm=algorithm, max_blocks=cfg.max_blocks,
                   prior=prior, value=value, rollout_policy=rollout_policy)
@@ -255,10 +240,12 @@ def plan_actions(found: Plan, env: Any) -> list[int]:
     out = []
     for m in found.moves:
         out.append(move_action(aset, s, m))
-        released = s.release(m.robot) if s.holds[m.robot] >= 0 else s
-        s = released.place(aset.block_shapes[m.shape], m.offset, held_by=m.robot).structure
+        # the plan was verified by the rules: the state after each move is the held placement
+        t = apply(s, Action.place(m.robot, aset.block_shapes[m.shape], m.offset), lambda _: True)
+        assert t.placed is not None
+        s = t.placed.structure
     return out
 
 
-__all__ = ["PORTFOLIO", "Algorithm", "GapPlan", "PlanResult", "check_gaps", "gap_task", "layout_gaps",
+__all__ = ["PORTFOLIO", "Algorithm", "GapPlan", "PlanResult", "check_gaps",
            "move_action", "plan", "plan_actions", "plan_episode", "plan_gap"]

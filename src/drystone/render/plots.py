@@ -21,7 +21,7 @@ import numpy as np
 from matplotlib.patches import Patch
 from numpy.typing import ArrayLike
 
-from drystone.game import GAP_BUCKETS  # the thesis's buckets (drystone.tasks.buckets), (label, lo, hi)
+from drystone.game import GAP_BUCKETS as GAP_BUCKETS  # the thesis's buckets (drystone.tasks.buckets): (label, lo, hi)
 from drystone.render import _figure
 from drystone.sim.types import FloatArray
 

@@ -46,7 +46,10 @@ class TrainConfig:
             ``"individual"`` (its own).
         shared_aggregation: how a shared reward aggregates the robots' rewards: ``"mean"`` (keeps the
             failure reward −2 the lower bound on V) or ``"sum"`` (thesis §3.2.3 wording).
-        gaps: override of the layout's gap range ``(lo, hi)``, inclusive.
+        gaps: override of the layout's gap range ``(lo, hi)``, inclusive (training and evaluation).
+        train_gaps: train on these gaps only ``(lo, hi)`` (inside the layout's range), evaluate on every
+            gap of the layout: generalisation to gaps never trained on (the action set, which depends
+            on the layout's ground types, stays the whole range's).
         max_blocks: override of the step limit.
         timeout_is_failure: the step limit is a failure (thesis code) instead of a truncation.
         episodes: training episodes (thesis "train episodes").
@@ -73,6 +76,10 @@ class TrainConfig:
         bc_weight: after every reinforcement-learning update, one more actor step on
             ``bc_weight · (cross-entropy on a mini-batch of demonstrations)`` (0: none; needs demos):
             keeps a cloned actor near the plans while SAC's critics are still untrained.
+        bc_decay: the ``bc_weight`` falls linearly to 0 over this many updates (0: it stays).
+        critic_warmup: SAC: the first this many updates step the critics only (the actor and α stay, and
+            so does the ``bc_weight`` step): after cloning, the critics learn the cloned policy's values
+            before the actor follows them.
         exit_rollouts: expert iteration: apprentice episodes per iteration.
         exit_updates: expert iteration: gradient steps per iteration.
         exit_label_budget: expert iteration: planner seconds per labelled state.
@@ -101,6 +108,7 @@ class TrainConfig:
     reward_sharing: Literal["shared", "individual"] = "shared"
     shared_aggregation: Literal["mean", "sum"] = "mean"
     gaps: tuple[int, int] | None = None
+    train_gaps: tuple[int, int] | None = None
     max_blocks: int | None = None
     timeout_is_failure: bool = False
     episodes: int = 1000
@@ -120,6 +128,8 @@ class TrainConfig:
     demo_seeds: int = 1
     bc_updates: int = 500
     bc_weight: float = 0.0
+    bc_decay: int = 0
+    critic_warmup: int = 0
     exit_rollouts: int = 8
     exit_updates: int = 100
     exit_label_budget: float = 2.0
@@ -198,7 +208,7 @@ class TrainConfig:
             raise ConfigError(f"batch_size must be >= 1, got {self.learner.batch_size}")
         if self.updates_per_step < 0:
             raise ConfigError(f"updates_per_step must be >= 0, got {self.updates_per_step}")
-        for name in ("gaps", "demo_gaps"):
+        for name in ("gaps", "demo_gaps", "train_gaps"):
             g = getattr(self, name)
             if g is not None and (len(g) != 2 or not 1 <= g[0] <= g[1]):
                 raise ConfigError(f"{name} must be lo,hi with 1 <= lo <= hi, got {g}")
@@ -216,6 +226,10 @@ class TrainConfig:
                 raise ConfigError("demo_budget must be > 0, demo_seeds >= 1, bc_updates >= 0 and bc_weight >= 0")
         elif self.bc_weight != 0:
             raise ConfigError("bc_weight needs demonstrations (demos=buffer, bc or both)")
+        if self.bc_decay < 0 or self.critic_warmup < 0:
+            raise ConfigError(f"bc_decay and critic_warmup must be >= 0, got {self.bc_decay} and {self.critic_warmup}")
+        if self.critic_warmup and self.algo != "sac":
+            raise ConfigError("critic_warmup is for algo=sac (its critics are fitted before the actor moves)")
 
     def torch_device(self) -> str:
         """The device to train on (``"auto"`` resolved)."""
@@ -245,7 +259,7 @@ class TrainConfig:
         net = _build(NetworkConfig, d.pop("net", {}), "net.")
         learner = _build(LearnerConfig, d.pop("learner", {}), "learner.")
         reward = _build(ModularReward, d.pop("reward", {}), "reward.")
-        for name in ("gaps", "demo_gaps"):
+        for name in ("gaps", "demo_gaps", "train_gaps"):
             if d.get(name) is not None:
                 d[name] = tuple(d[name])
         cfg: TrainConfig = _build(cls, d, "")

@@ -14,6 +14,7 @@ from drystone.envs.core import EnvConfig
 from drystone.envs.parallel import AssemblyParallelEnv
 from drystone.envs.registration import make_config
 from drystone.game import ActionSet, BuildState
+from drystone.tasks.layouts import gap_range
 from drystone.train.config import ConfigError, TrainConfig
 
 Observation = GridObservation | GraphArrays
@@ -31,7 +32,7 @@ def env_config(cfg: TrainConfig) -> EnvConfig:
         changes["max_blocks"] = cfg.max_blocks
     base = make_config(cfg.setup)
     if cfg.gaps is not None:
-        if not hasattr(base.layout, "gaps"):
+        if gap_range(base.layout) is None:
             raise ConfigError(f"the layout of setup {cfg.setup!r} has no gap range to override")
         try:
             changes["layout"] = dataclasses.replace(base.layout, gaps=tuple(cfg.gaps))  # type: ignore[type-var]
@@ -51,11 +52,11 @@ def make_env(cfg: TrainConfig) -> AssemblyEnv | AssemblyParallelEnv:
 
 def eval_gaps(env: AssemblyEnv | AssemblyParallelEnv) -> list[int]:
     """The gaps an evaluation runs over (the layout's range), or ``[]`` for layouts without gaps."""
-    gaps = getattr(env.config.layout, "gaps", None)
-    if gaps is None or not hasattr(env.config.layout, "make"):
+    gaps = gap_range(env.config.layout)
+    if gaps is None:
         return []
     lo, hi = gaps
-    return list(range(int(lo), int(hi) + 1))
+    return list(range(lo, hi + 1))
 
 
 @dataclass

@@ -5,7 +5,7 @@ The loop (Anthony et al. 2017; DAgger, Ross et al. 2011, with the exact-model pl
 
 1. **Roll out the apprentice**: ``exit_rollouts`` episodes of the current policy, *sampled* (its
    stochastic policy, so that it visits the states its own mistakes lead to), on gaps drawn uniformly
-   from the task's range.  Before the first iteration (``exit_seed_plans``) the empty task of every
+   from the task's range (or ``train_gaps``).  Before the first iteration (``exit_seed_plans``) the empty task of every
    training gap is labelled, so the first policy is a clone of the planner's solutions.
 2. **Label every visited state with the planner**: the planner searches *from that state* — blocks
    and holds included, with the robot whose turn it is, within the steps left to the episode — for
@@ -51,13 +51,13 @@ from drystone.plan.planner import move_action, plan
 from drystone.sim.atomic import write_atomic
 from drystone.sim.episode import Action
 from drystone.tasks.layouts import make_gap
-from drystone.train.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from drystone.train.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_NAME, save_checkpoint
 from drystone.train.config import ConfigError, TrainConfig
 from drystone.train.environments import Observation, Observer, eval_gaps, make_env
-from drystone.train.evaluation import bucket_rates, evaluate_policy, shared_generators
+from drystone.train.evaluation import evaluate_policy, shared_generators
 from drystone.train.records import RunRecorder
 from drystone.train.rollout import learner_act
-from drystone.train.trainer import LOG_FILES, RunResult
+from drystone.train.trainer import EMA_DECAY, RunBase, RunResult
 
 StateKey = tuple[object, ...]
 
@@ -258,11 +258,7 @@ def target_position(obs: Observation, action: int) -> int:
     return int(mask[:action].sum()) if mask[action] else -1
 
 
-def _seed_from(seq: np.random.SeedSequence) -> int:
-    return int(seq.generate_state(1)[0])
-
-
-class ExItTrainer:
+class ExItTrainer(RunBase):
     """An expert-iteration run writing into ``out_dir`` (module docstring); the same interface as
     :class:`drystone.train.trainer.Trainer` (``run``, ``request_stop``, ``resume``, ``save``).
 
@@ -271,20 +267,15 @@ class ExItTrainer:
             configuration is not a centralized expert-iteration run.
     """
 
+    @staticmethod
+    def _seed_of(seq: np.random.SeedSequence) -> int:
+        return int(seq.generate_state(1)[0])
+
     def __init__(self, cfg: TrainConfig, out_dir: Path | str, tensorboard: bool = True,
                  resume: dict[str, Any] | None = None, overwrite: bool = False) -> None:
         if cfg.algo != "exit" or cfg.training != "central":
             raise ConfigError("ExItTrainer runs algo=exit with training=central")
-        self.cfg = cfg
-        self.out_dir = Path(out_dir)
-        existing = [p.name for p in (self.out_dir / n for n in (CHECKPOINT_NAME, *LOG_FILES)) if p.exists()]
-        if existing and resume is None and not overwrite:
-            raise ConfigError(f"{self.out_dir} already holds a run ({existing[0]}); resume it, pass overwrite=True "
-                              "or choose another directory")
-        torch.set_num_threads(cfg.threads)
-        seeds = np.random.SeedSequence(cfg.seed).spawn(5)
-        init_seed, episode_seed, act_seed, batch_seed, eval_seed = (_seed_from(s) for s in seeds)
-        torch.manual_seed(init_seed)
+        existing, (_, episode_seed, act_seed, batch_seed, eval_seed) = self._start(cfg, out_dir, resume, overwrite)
         env = make_env(cfg)
         assert isinstance(env, AssemblyEnv)
         self.env = env
@@ -293,6 +284,12 @@ class ExItTrainer:
         self.gaps = eval_gaps(self.env)
         if not self.gaps:
             raise ConfigError(f"expert iteration needs a layout with gaps; setup {cfg.setup!r} has none")
+        self.train_gaps = self.gaps
+        if cfg.train_gaps is not None:
+            self.train_gaps = [g for g in self.gaps if cfg.train_gaps[0] <= g <= cfg.train_gaps[1]]
+            if not self.train_gaps:
+                raise ConfigError(f"train_gaps={cfg.train_gaps[0]},{cfg.train_gaps[1]} is outside the layout's "
+                                  f"gaps {self.gaps[0]}..{self.gaps[-1]}")
         learner = build_learner("exit", self.observer.codec, cfg.net, cfg.learner)
         assert isinstance(learner, ExpertIteration)
         learner.value_coef = cfg.exit_value_coef
@@ -311,6 +308,7 @@ class ExItTrainer:
         self.seeded = False
         self.last_eval_episode = -1
         self.last_eval: dict[str, dict[int, float]] = {}
+        self.ema = {g: 0.0 for g in self.gaps}  # per-gap success of the sampled rollouts (as Trainer's)
         self.phase = "start"
         self.wall_offset = 0.0
         self._stop = False
@@ -323,29 +321,11 @@ class ExItTrainer:
             self.recorder.truncate({})
         write_atomic(self.out_dir / "config.json", json.dumps(cfg.to_dict(), indent=2) + "\n")
 
-    @classmethod
-    def resume(cls, out_dir: Path | str, overrides: tuple[str, ...] | list[str] = (),
-               tensorboard: bool = True) -> ExItTrainer:
-        """Continue the run in ``out_dir`` from its checkpoint."""
-        payload = load_checkpoint(Path(out_dir) / CHECKPOINT_NAME)
-        cfg = TrainConfig.from_dict(payload["config"]).with_overrides(overrides)
-        return cls(cfg, out_dir, tensorboard=tensorboard, resume=payload)
-
     # ------------------------------------------------------------------ properties
     @property
     def learners(self) -> list[Learner]:
         """The apprentice (one learner)."""
         return [self.learner]
-
-    @property
-    def wall_s(self) -> float:
-        """Training time so far, over all resumptions."""
-        return self.wall_offset + (time.perf_counter() - self._t0)
-
-    def finished(self) -> bool:
-        """The budget (rollout episodes or environment steps) is spent."""
-        cfg = self.cfg
-        return self.episode >= cfg.episodes or (cfg.total_steps is not None and self.env_steps >= cfg.total_steps)
 
     def request_stop(self) -> None:
         """End the run at the next state boundary (a rollout, a planned state, a gradient step), with a
@@ -405,7 +385,7 @@ class ExItTrainer:
             budget = self.labels.budget
             self.labels.budget = max(budget, cfg.exit_seed_budget)
             try:
-                for g in self.gaps:
+                for g in self.train_gaps:
                     if self._stop:
                         return False
                     task = make_gap(self.env.config.layout, g)
@@ -421,27 +401,32 @@ class ExItTrainer:
             count += done
         visited: list[BuildState] = []
         n = min(cfg.exit_rollouts, cfg.episodes - self.episode)
+        t_roll = time.perf_counter()
         for _ in range(n):
             if self._stop:
                 return False
             visited += self._rollout()
             self._tick("rollout")
+        t_label = time.perf_counter()
         for st in visited:
             if self._stop:
                 return False
             self._add(st)
             self._tick("label")
+        t_fit = time.perf_counter()
         done = self._fit(sums)
         if done is None:
             return False
         count += done
+        phases = {"rollout_s": round(t_label - t_roll, 3), "label_s": round(t_fit - t_label, 3),
+                  "fit_s": round(time.perf_counter() - t_fit, 3)}
         self._tick("fit")
         self.iteration += 1
         row = {"iteration": self.iteration, "episode": self.episode, "env_steps": self.env_steps,
                "updates": self.updates, "dataset": len(self.data),
                "planned": self.labels.planned - planned0, "solved": self.labels.solved - solved0,
                "plan_s": round(self.labels.seconds - sec0, 3), "plan_lp": self.labels.lp_solves - lp0,
-               "iteration_s": round(time.perf_counter() - t0, 3),
+               "iteration_s": round(time.perf_counter() - t0, 3), **phases,
                **{k: v / max(count, 1) for k, v in sums.items()}}
         self.recorder.row("train.csv", row)
         self.recorder.scalars("train", {k: float(v) for k, v in row.items()}, self.env_steps)
@@ -474,7 +459,7 @@ class ExItTrainer:
     def _rollout(self) -> list[BuildState]:
         """One episode of the sampled apprentice; the states it acted in."""
         env = self.env
-        gap = int(self.rng.choice(self.gaps))
+        gap = int(self.rng.choice(self.train_gaps))
         obs, info = env.reset(seed=int(self.rng.integers(2**31 - 1)), options={"gap": gap})
         states: list[BuildState] = []
         ret = 0.0
@@ -489,9 +474,10 @@ class ExItTrainer:
             if term or trunc:
                 break
         self.episode += 1
+        self.ema[gap] = (1.0 - EMA_DECAY) * self.ema[gap] + EMA_DECAY * float(info["success"])
         row = {"episode": self.episode, "env_steps": self.env_steps, "updates": self.updates, "gap": gap,
                "return": ret, "length": len(states), "success": int(info["success"]), "event": info["event"],
-               "wall_s": round(self.wall_s, 3)}
+               **{f"success_ema_gap{g}": v for g, v in self.ema.items()}, "wall_s": round(self.wall_s, 3)}
         self.recorder.row("episodes.csv", row)
         return states
 
@@ -513,21 +499,7 @@ class ExItTrainer:
                                   should_stop=lambda: self._stop)
         if results is None:
             return False
-        summary: dict[str, dict[int, float]] = {}
-        for policy, stats in results.items():
-            summary[policy] = {g: s.success_rate for g, s in stats.items()}
-            base = {"episode": self.episode, "env_steps": self.env_steps, "updates": self.updates, "policy": policy}
-            for g, st in stats.items():
-                self.recorder.row("eval.csv", {**base, "gaps": str(g), "episodes": st.episodes,
-                                               "success_rate": st.success_rate, "mean_return": st.mean_return,
-                                               "mean_length": st.mean_length})
-            buckets = bucket_rates(stats)
-            for name, rate in buckets.items():
-                self.recorder.row("eval.csv", {**base, "gaps": name, "episodes": "", "success_rate": rate})
-            self.recorder.scalars(f"eval_{policy}", {**{f"success_gap{g}": st.success_rate for g, st in stats.items()},
-                                                     **{f"success_{k}": v for k, v in buckets.items()}}, self.env_steps)
-        self.last_eval_episode = self.episode
-        self.last_eval = summary
+        self._write_evaluation(results)
         self._tick("eval")
         return True
 
@@ -546,6 +518,7 @@ class ExItTrainer:
             "agents": [{"learner": self.learner.state_dict(), "updates": self.updates}],
             "exit": {"labels": self.labels.state_dict(), "data": self.data.state_dict()},
             "last_eval": self.last_eval,
+            "ema": dict(self.ema),
             "records": self.recorder.offsets(),
         }
 
@@ -572,6 +545,7 @@ class ExItTrainer:
         self.labels.load_state_dict(payload["exit"]["labels"])
         self.data.load_state_dict(payload["exit"]["data"])
         self.last_eval = payload.get("last_eval", {})
+        self.ema = {int(g): float(v) for g, v in payload.get("ema", self.ema).items()}
         self.recorder.truncate(payload["records"])
 
     def save(self, path: Path | None = None) -> Path:

@@ -131,7 +131,7 @@ def run_trial(trial: Trial, root: Path | str, tensorboard: bool = True,
         trial: what to train.
         root: the grid's directory.
         tensorboard: write TensorBoard events as well as the CSV logs.
-        callback: called with the :class:`~drystone.train.trainer.Trainer` after every episode.
+        callback: called with the run (:func:`~drystone.train.runs.make_trainer`) after every episode.
         should_stop: polled after every episode; ``True`` ends the run with a checkpoint
             (status ``"interrupted"``).
 
@@ -145,7 +145,7 @@ def run_trial(trial: Trial, root: Path | str, tensorboard: bool = True,
     from drystone.train.checkpoints import CHECKPOINT_NAME
     from drystone.train.config import ConfigError
     from drystone.train.presets import get_preset
-    from drystone.train.trainer import Trainer
+    from drystone.train.runs import make_trainer, resume_trainer
 
     out = Path(root) / trial.label / f"seed{trial.seed}"
     status_path = out / STATUS_NAME
@@ -154,13 +154,13 @@ def run_trial(trial: Trial, root: Path | str, tensorboard: bool = True,
         if saved.get("status") == "finished" and saved.get("overrides") == list(trial.all_overrides()):
             return _outcome_from(trial, out, saved, "skipped")
     if (out / CHECKPOINT_NAME).exists():
-        trainer = Trainer.resume(out, list(trial.overrides), tensorboard=tensorboard)
+        trainer = resume_trainer(out, list(trial.overrides), tensorboard=tensorboard)
         if trainer.cfg.preset != trial.preset:
             trainer.close()
             raise ConfigError(f"{out} holds a run of preset {trainer.cfg.preset!r}, not {trial.preset!r}")
     else:
         cfg = get_preset(trial.preset).with_overrides(trial.all_overrides())
-        trainer = Trainer(cfg, out, tensorboard=tensorboard)
+        trainer = make_trainer(cfg, out, tensorboard=tensorboard)
 
     def on_episode(t: Any) -> None:
         if callback is not None:

@@ -17,8 +17,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from drystone.plan.guide import PolicyGuide
-from drystone.plan.planner import gap_task, layout_gaps
 from drystone.tasks import Task
+from drystone.tasks.layouts import gap_range, make_gap
 
 
 def load_guide(checkpoint: Path | str, gap: int | None = None, task: Task | None = None, *, floor: float = 0.25,
@@ -41,9 +41,9 @@ def load_guide(checkpoint: Path | str, gap: int | None = None, task: Task | None
     policy = load_policy(checkpoint)
     if task is None:
         layout = policy.env.config.layout
-        if gap is None or layout_gaps(layout) is None:
+        if gap is None or gap_range(layout) is None:
             raise ValueError("give task=..., or gap=N for a layout with gaps")
-        task = gap_task(layout, gap)
+        task = make_gap(layout, gap)
     return PolicyGuide(policy, task, floor=floor, temperature=temperature)
 
 

@@ -254,37 +254,35 @@ def quick_exit() -> TrainConfig:
                    exit_rollouts=8, exit_updates=100, exit_label_budget=1.0, learner=EXIT_LEARNER)
 
 
+def _exit(base: TrainConfig, episodes: int) -> TrainConfig:
+    """A -cpu preset's task and actor (no dueling head: expert iteration has no critic) trained by expert
+    iteration: 16 sampled episodes per iteration, 300 gradient steps, 5 s of planner per new state and
+    120 s for the empty task of each gap (the hardest gaps need 25 s on an idle 2-core machine)."""
+    return replace(base, algo="exit", episodes=episodes, total_steps=None, eval_every=episodes // 3, eval_episodes=5,
+                   checkpoint_every=episodes // 3, exit_rollouts=16, exit_updates=300, exit_label_budget=5.0,
+                   exit_seed_budget=120.0, learner=EXIT_LEARNER, net=replace(base.net, dueling=False))
+
+
 @_preset("exp5.3-exit")
 def exp53_exit() -> TrainConfig:
     """Exp 5.3 (30 × 20, μ 0.7, gaps 1–19) with expert iteration on 2 CPU cores: the -cpu actor (16
-    channels, 3+1 convs, 2×64 FC), 16 sampled episodes per iteration, 200 gradient steps, planner labels
-    of 3 s per new state; 480 episodes (30 iterations)."""
-    base = exp53_sac_cpu()
-    return replace(base, algo="exit", episodes=480, total_steps=None, eval_every=96, eval_episodes=5,
-                   checkpoint_every=96, exit_rollouts=16, exit_updates=300, exit_label_budget=5.0,
-                   learner=EXIT_LEARNER, net=replace(base.net, dueling=False))
+    channels, 3+1 convs, 2×64 FC); 288 episodes (18 iterations; about 25 min on the 2-core machine with
+    another run beside it, docs/results.md)."""
+    return _exit(exp53_sac_cpu(), 288)
 
 
 @_preset("exp5.1-exit")
 def exp51_exit() -> TrainConfig:
     """Exp 5.1 (20 × 15, μ 0.5, gaps 1–10) with expert iteration on 2 CPU cores: the -cpu actor (16
-    channels, 2+1 convs, 2×64 FC), 16 sampled episodes per iteration, 200 gradient steps, planner labels
-    of 3 s per new state; 320 episodes (20 iterations)."""
-    base = exp51_oi_cpu()
-    return replace(base, algo="exit", episodes=320, total_steps=None, eval_every=64, eval_episodes=5,
-                   checkpoint_every=64, exit_rollouts=16, exit_updates=200, exit_label_budget=3.0,
-                   learner=EXIT_LEARNER, net=replace(base.net, dueling=False))
+    channels, 2+1 convs, 2×64 FC); 192 episodes (12 iterations)."""
+    return _exit(exp51_oi_cpu(), 192)
 
 
 @_preset("exp5.2-exit")
 def exp52_exit() -> TrainConfig:
     """Exp 5.2 (15 × 15, hexagons, any support, collision removal) with expert iteration on 2 CPU cores:
-    the -cpu actor over the "any support" action set, 16 sampled episodes per iteration, 200 gradient
-    steps, planner labels of 3 s per new state; 320 episodes (20 iterations)."""
-    base = exp52_central_cpu()
-    return replace(base, algo="exit", episodes=320, total_steps=None, eval_every=64, eval_episodes=5,
-                   checkpoint_every=64, exit_rollouts=16, exit_updates=200, exit_label_budget=3.0,
-                   learner=EXIT_LEARNER, net=replace(base.net, dueling=False))
+    the -cpu actor over the "any support" action set; 192 episodes (12 iterations)."""
+    return _exit(exp52_central_cpu(), 192)
 
 
 __all__ = ["PRESETS", "describe", "get_preset"]

@@ -33,8 +33,9 @@ def resume_trainer(out_dir: Path | str, overrides: tuple[str, ...] | list[str] =
         ConfigError: the checkpoint is not a drystone checkpoint or does not fit the overrides.
     """
     payload = load_checkpoint(Path(out_dir) / CHECKPOINT_NAME)
-    cfg = TrainConfig.from_dict(payload["config"]).with_overrides(overrides)
-    return make_trainer(cfg, out_dir, tensorboard=tensorboard, resume=payload)
+    cls = ExItTrainer if payload["config"].get("algo") == "exit" else Trainer
+    run: AnyTrainer = cls.from_payload(out_dir, payload, overrides, tensorboard)
+    return run
 
 
 __all__ = ["AnyTrainer", "make_trainer", "resume_trainer"]

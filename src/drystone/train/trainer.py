@@ -48,7 +48,7 @@ from drystone.train.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_NAME, load_
 from drystone.train.config import ConfigError, TrainConfig
 from drystone.train.demos import Demo, clone_demonstrations, pack_demos, plan_demonstrations, unpack_demos
 from drystone.train.environments import Observation, Observer, eval_gaps, make_env
-from drystone.train.evaluation import bucket_rates, evaluate_policy, shared_generators
+from drystone.train.evaluation import GapStats, bucket_rates, evaluate_policy, shared_generators
 from drystone.train.records import RunRecorder
 from drystone.train.rollout import EpisodeResult, learner_act, play_episode
 
@@ -94,7 +94,108 @@ def _seed_from(seq: np.random.SeedSequence) -> int:
     return int(seq.generate_state(1, dtype=np.uint64)[0] % (2**63 - 1))
 
 
-class Trainer:
+class RunBase:
+    """What every training loop shares (:class:`Trainer`, :class:`drystone.train.exit.ExItTrainer`): the
+    budget, the stop request, the wall clock over resumptions, resuming from a run directory and the
+    rows an evaluation writes.  A subclass sets ``cfg``, ``episode``, ``env_steps``, ``recorder``,
+    ``wall_offset``, ``_t0`` and ``_stop`` and defines ``updates``."""
+
+    cfg: TrainConfig
+    episode: int
+    env_steps: int
+    recorder: RunRecorder
+    wall_offset: float
+    last_eval_episode: int
+    last_eval: dict[str, dict[int, float]]
+    _t0: float
+    _stop: bool
+
+    def __init__(self, cfg: TrainConfig, out_dir: Path | str, tensorboard: bool = True,
+                 resume: dict[str, Any] | None = None, overwrite: bool = False) -> None:
+        raise NotImplementedError  # pragma: no cover - the subclasses construct themselves
+
+    @classmethod
+    def resume(cls, out_dir: Path | str, overrides: tuple[str, ...] | list[str] = (),
+               tensorboard: bool = True) -> Any:
+        """Continue the run in ``out_dir`` from its checkpoint (``overrides`` may, e.g., raise the budget).
+
+        Raises:
+            FileNotFoundError: no checkpoint in ``out_dir``.
+            ConfigError: the checkpoint is not a drystone checkpoint or does not fit the overrides.
+        """
+        return cls.from_payload(out_dir, load_checkpoint(Path(out_dir) / CHECKPOINT_NAME), overrides, tensorboard)
+
+    @classmethod
+    def from_payload(cls, out_dir: Path | str, payload: dict[str, Any],
+                     overrides: tuple[str, ...] | list[str] = (), tensorboard: bool = True) -> Any:
+        """:meth:`resume` from a checkpoint payload already loaded (:func:`load_checkpoint`)."""
+        cfg = TrainConfig.from_dict(payload["config"]).with_overrides(overrides)
+        return cls(cfg, out_dir, tensorboard=tensorboard, resume=payload)
+
+    @property
+    def wall_s(self) -> float:
+        """Training time so far, over all resumptions."""
+        return self.wall_offset + (time.perf_counter() - self._t0)
+
+    def finished(self) -> bool:
+        """The budget (episodes or environment steps) is spent."""
+        cfg = self.cfg
+        return self.episode >= cfg.episodes or (cfg.total_steps is not None and self.env_steps >= cfg.total_steps)
+
+    def _start(self, cfg: TrainConfig, out_dir: Path | str, resume: dict[str, Any] | None,
+               overwrite: bool) -> tuple[list[str], list[int]]:
+        """The start every run shares: refuse a directory that holds a run (unless resuming or
+        overwriting), set torch's threads and denormal handling, seed torch; returns the run files found
+        and the five seeds of the run (network init, episodes, acting, buffers or batches, evaluation).
+
+        Raises:
+            ConfigError: ``out_dir`` already holds a run and neither ``resume`` nor ``overwrite``.
+        """
+        self.cfg = cfg
+        self.out_dir = Path(out_dir)
+        existing = [p.name for p in (self.out_dir / n for n in (CHECKPOINT_NAME, *LOG_FILES)) if p.exists()]
+        if existing and resume is None and not overwrite:
+            raise ConfigError(f"{self.out_dir} already holds a run ({existing[0]}); resume it, pass overwrite=True "
+                              "or choose another directory")
+        torch.set_num_threads(cfg.threads)
+        # denormal floats (weights and gradients that decay towards 0) made updates 7x slower on the
+        # 2-core machine (1.77 s against 0.25 s for one expert-iteration update after 2 000 steps)
+        torch.set_flush_denormal(True)
+        seeds = [self._seed_of(s) for s in np.random.SeedSequence(cfg.seed).spawn(5)]
+        torch.manual_seed(seeds[0])
+        return existing, seeds
+
+    @staticmethod
+    def _seed_of(seq: np.random.SeedSequence) -> int:
+        """One integer seed of a seed sequence (a subclass may keep its own, so its runs stay reproducible)."""
+        return _seed_from(seq)
+
+    def _write_evaluation(self, results: dict[str, dict[int, GapStats]]) -> None:
+        """``eval.csv`` rows (per policy and gap, then the gap buckets), TensorBoard scalars, and
+        :attr:`last_eval`."""
+        summary: dict[str, dict[int, float]] = {}
+        rows: list[dict[str, Any]] = []
+        scalars: list[tuple[str, dict[str, float]]] = []
+        updates = int(getattr(self, "updates"))  # noqa: B009 - a property of every subclass
+        for policy, stats in results.items():
+            summary[policy] = {g: s.success_rate for g, s in stats.items()}
+            base = {"episode": self.episode, "env_steps": self.env_steps, "updates": updates, "policy": policy}
+            for g, st in stats.items():
+                rows.append({**base, "gaps": str(g), "episodes": st.episodes, "success_rate": st.success_rate,
+                             "mean_return": st.mean_return, "mean_length": st.mean_length})
+            buckets = bucket_rates(stats)
+            rows += [{**base, "gaps": name, "episodes": "", "success_rate": rate} for name, rate in buckets.items()]
+            scalars.append((f"eval_{policy}", {**{f"success_gap{g}": st.success_rate for g, st in stats.items()},
+                                               **{f"success_{k}": v for k, v in buckets.items()}}))
+        for row in rows:
+            self.recorder.row("eval.csv", row)
+        for prefix, values in scalars:
+            self.recorder.scalars(prefix, values, self.env_steps)
+        self.last_eval_episode = self.episode
+        self.last_eval = summary
+
+
+class Trainer(RunBase):
     """A training run writing into ``out_dir`` (module docstring).
 
     Args:
@@ -110,20 +211,18 @@ class Trainer:
 
     def __init__(self, cfg: TrainConfig, out_dir: Path | str, tensorboard: bool = True,
                  resume: dict[str, Any] | None = None, overwrite: bool = False) -> None:
-        self.cfg = cfg
-        self.out_dir = Path(out_dir)
-        existing = [p.name for p in (self.out_dir / n for n in (CHECKPOINT_NAME, *LOG_FILES)) if p.exists()]
-        if existing and resume is None and not overwrite:
-            raise ConfigError(f"{self.out_dir} already holds a run ({existing[0]}); resume it, pass overwrite=True "
-                              "or choose another directory")
-        torch.set_num_threads(cfg.threads)
-        seeds = np.random.SeedSequence(cfg.seed).spawn(5)
-        init_seed, episode_seed, act_seed, buffer_seed, eval_seed = (_seed_from(s) for s in seeds)
-        torch.manual_seed(init_seed)
+        existing, (_, episode_seed, act_seed, buffer_seed, eval_seed) = self._start(cfg, out_dir, resume, overwrite)
         self.env = make_env(cfg)
         self.eval_env = make_env(cfg)
         self.observer = Observer.for_env(self.env, cfg.encoder)
         self.gaps = eval_gaps(self.env)
+        self.train_gaps: list[int] | None = None
+        if cfg.train_gaps is not None:
+            lo, hi = cfg.train_gaps
+            self.train_gaps = [g for g in self.gaps if lo <= g <= hi]
+            if not self.train_gaps:
+                raise ConfigError(f"train_gaps={lo},{hi} is outside the layout's gaps "
+                                  f"{self.gaps[0] if self.gaps else '-'}..{self.gaps[-1] if self.gaps else '-'}")
         n_agents = 1 if cfg.training == "central" else self.env.config.n_robots
         buffer_seeds = np.random.SeedSequence(buffer_seed).spawn(n_agents)
         self.agents = [_Agent(self._learner(), make_replay_buffer(cfg, self.observer.codec, _seed_from(buffer_seeds[i])))
@@ -190,19 +289,6 @@ class Trainer:
         learner = build_learner(self.cfg.algo, self.observer.codec, self.cfg.net, self.cfg.learner)
         return learner.to(self.cfg.torch_device())
 
-    @classmethod
-    def resume(cls, out_dir: Path | str, overrides: tuple[str, ...] | list[str] = (),
-               tensorboard: bool = True) -> Trainer:
-        """Continue the run in ``out_dir`` from its checkpoint (``overrides`` may, e.g., raise the budget).
-
-        Raises:
-            FileNotFoundError: no checkpoint in ``out_dir``.
-            ConfigError: the checkpoint is not a drystone checkpoint or does not fit the overrides.
-        """
-        payload = load_checkpoint(Path(out_dir) / CHECKPOINT_NAME)
-        cfg = TrainConfig.from_dict(payload["config"]).with_overrides(overrides)
-        return cls(cfg, out_dir, tensorboard=tensorboard, resume=payload)
-
     # ------------------------------------------------------------------ properties
     @property
     def updates(self) -> int:
@@ -213,16 +299,6 @@ class Trainer:
     def learners(self) -> list[Learner]:
         """The learners (one, or one per robot)."""
         return [a.learner for a in self.agents]
-
-    @property
-    def wall_s(self) -> float:
-        """Training time so far, over all resumptions."""
-        return self.wall_offset + (time.perf_counter() - self._t0)
-
-    def finished(self) -> bool:
-        """The budget (episodes or environment steps) is spent."""
-        cfg = self.cfg
-        return self.episode >= cfg.episodes or (cfg.total_steps is not None and self.env_steps >= cfg.total_steps)
 
     def request_stop(self) -> None:
         """End the run after the current episode (or evaluation episode), writing a checkpoint."""
@@ -246,9 +322,13 @@ class Trainer:
                 if self._stop:
                     status = "interrupted"
                     break
+                seed = int(self.rng.integers(2**31 - 1))
+                options = None
+                if self.train_gaps is not None:  # a subset of the gaps (generalisation runs)
+                    options = {"gap": int(self.train_gaps[int(self.rng.integers(len(self.train_gaps)))])}
                 result = play_episode(
                     self.env, self._act, "explore", self.act_gen, observer=self.observer,
-                    seed=int(self.rng.integers(2**31 - 1)), on_transition=self._store, on_step=self._train_step,
+                    seed=seed, options=options, on_transition=self._store, on_step=self._train_step,
                 )
                 self.episode += 1
                 self._record_episode(result)
@@ -277,13 +357,22 @@ class Trainer:
             ag.credit += cfg.updates_per_step
             while ag.credit >= 1.0:
                 ag.credit -= 1.0
-                metrics = ag.learner.update(ag.buffer.sample(cfg.learner.batch_size))
-                if self.demos and cfg.bc_weight > 0:
+                batch = ag.buffer.sample(cfg.learner.batch_size)
+                warm = ag.updates < cfg.critic_warmup  # the critics learn the (cloned) actor's values first
+                if warm:
+                    metrics = ag.learner.update(batch, actor=False)  # type: ignore[call-arg]
+                else:
+                    metrics = ag.learner.update(batch)
+                weight = cfg.bc_weight
+                if cfg.bc_decay:
+                    weight *= max(0.0, 1.0 - max(0, ag.updates - cfg.critic_warmup) / cfg.bc_decay)
+                if self.demos and weight > 0 and not warm:
                     from drystone.agents.bc import bc_step
 
                     metrics["bc_loss"] = bc_step(ag.learner, self.observer.codec, self.demos,  # type: ignore[arg-type]
-                                                 cfg.learner.batch_size, self.bc_rng, cfg.bc_weight,
+                                                 cfg.learner.batch_size, self.bc_rng, weight,
                                                  cfg.learner.max_grad_norm)
+                    metrics["bc_weight"] = weight
                 ag.updates += 1
                 bad = [k for k, v in metrics.items() if not np.isfinite(v)]
                 if bad:
@@ -338,25 +427,7 @@ class Trainer:
                                   should_stop=lambda: self._stop)
         if results is None:
             return False
-        summary: dict[str, dict[int, float]] = {}
-        rows: list[dict[str, Any]] = []
-        scalars: list[tuple[str, dict[str, float]]] = []
-        for policy, stats in results.items():
-            summary[policy] = {g: s.success_rate for g, s in stats.items()}
-            base = {"episode": self.episode, "env_steps": self.env_steps, "updates": self.updates, "policy": policy}
-            for g, st in stats.items():
-                rows.append({**base, "gaps": str(g), "episodes": st.episodes, "success_rate": st.success_rate,
-                             "mean_return": st.mean_return, "mean_length": st.mean_length})
-            buckets = bucket_rates(stats)
-            rows += [{**base, "gaps": name, "episodes": "", "success_rate": rate} for name, rate in buckets.items()]
-            scalars.append((f"eval_{policy}", {**{f"success_gap{g}": st.success_rate for g, st in stats.items()},
-                                               **{f"success_{k}": v for k, v in buckets.items()}}))
-        for row in rows:
-            self.recorder.row("eval.csv", row)
-        for prefix, values in scalars:
-            self.recorder.scalars(prefix, values, self.env_steps)
-        self.last_eval_episode = self.episode
-        self.last_eval = summary
+        self._write_evaluation(results)
         return True
 
     # ------------------------------------------------------------------ checkpoints
@@ -440,4 +511,4 @@ class Trainer:
         return path
 
 
-__all__ = ["EMA_DECAY", "LOG_FILES", "RunResult", "Trainer"]
+__all__ = ["EMA_DECAY", "LOG_FILES", "RunBase", "RunResult", "Trainer"]

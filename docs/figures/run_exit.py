@@ -1,0 +1,87 @@
+"""Run the expert-iteration experiments of docs/results.md on this machine, then draw them.
+
+    python docs/figures/run_exit.py                   # the grid below, then exit-tables.md and the figure
+    python docs/figures/run_exit.py --report-only     # redraw from docs/figures/exit-data.json
+
+Every trial trains in ``ROOT/LABEL/seedN`` through ``drystone.train.experiments.run_trial`` (resumable:
+stopping and running the command again continues every unfinished trial from its checkpoint and skips
+the finished ones); ``--jobs`` trials run at once, one torch thread each.  At the end the runs are
+condensed into ``exit-data.json`` (committed: a clean clone redraws without the runs), the per-bucket
+table ``exit-tables.md`` and the figure ``learning-exit.png`` (stacked success bars per gap bucket, as
+the thesis's Fig. 25/31).  The generalisation row trains on gaps 1–12 only (``train_gaps``) and is
+evaluated, like every row, on every gap of its task.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+DATA = HERE / "exit-data.json"
+GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
+    # (preset, seeds, overrides, tag), in the order they are run
+    ("exp5.3-exit", (0, 1, 2), ("episodes=288",), ""),  # = the preset (its first runs were begun with 480)
+    ("exp5.1-exit", (0,), (), ""),
+    ("exp5.3-exit", (0,), ("train_gaps=1,12",), "gaps1-12"),
+    # SAC after cloning, at the 1 500 steps of docs/results.md's demos=bc rows: the critics are fitted
+    # for 500 updates before the actor moves, a cloning term that fades over 1 000 updates, and a target
+    # entropy near the cloned policy's
+    ("exp5.3-sac-cpu", (0, 1, 2), ("total_steps=1500", "eval_every=0", "demos=bc", "critic_warmup=500",
+                                   "bc_weight=1", "bc_decay=1000", "target_entropy=0.5"), "demos-bc-warm"),
+    ("exp5.2-exit", (0,), (), ""),
+    ("exp5.1-exit", (1, 2), (), ""),
+    ("exp5.2-exit", (1, 2), (), ""),
+]
+FIGURE = ("learning-exit", "learning from search: final greedy policy")
+
+
+def _one(preset: str, seed: int, overrides: tuple[str, ...], root: str, tag: str) -> tuple[str, str, float]:
+    from drystone.threads import configure_threads
+
+    configure_threads(1)
+    from drystone.train.experiments import Trial, run_trial
+
+    t0 = time.perf_counter()
+    out = run_trial(Trial(preset, seed, ("threads=1", *overrides), tag), root, tensorboard=False)
+    return out.trial.name, out.status, time.perf_counter() - t0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--jobs", type=int, default=2, help="trials at once (default 2)")
+    ap.add_argument("--root", default="runs/exit")
+    ap.add_argument("--only", metavar="LABEL", help="only the trials of one row (PRESET or PRESET+TAG)")
+    ap.add_argument("--report-only", action="store_true", help="redraw from exit-data.json, train nothing")
+    args = ap.parse_args()
+    from drystone.train.report import condense, draw, write_tables
+
+    if not args.report_only:
+        todo = [(p, s, o, args.root, t) for p, seeds, o, t in GRID for s in seeds
+                if args.only is None or (f"{p}+{t}" if t else p) == args.only]
+        t0 = time.perf_counter()
+        with ProcessPoolExecutor(args.jobs, mp_context=get_context("spawn")) as pool:
+            futures = [pool.submit(_one, *j) for j in todo]
+            for i, fut in enumerate(as_completed(futures), 1):
+                name, status, dt = fut.result()
+                print(f"[{i}/{len(todo)}] {name}: {status}, {dt / 60:.1f} min "
+                      f"(grid {(time.perf_counter() - t0) / 60:.1f} min)", flush=True)
+        data = condense(Path(args.root))
+        tmp = DATA.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(data, separators=(",", ":")) + "\n")
+        os.replace(tmp, DATA)
+    data = json.loads(DATA.read_text())
+    labels = sorted({r["label"] for r in data["runs"]})
+    for p in draw(data, HERE, {FIGURE[0]: (FIGURE[1], labels)}, metrics_of=None):
+        print(p)
+    print(write_tables(data, HERE / "exit-tables.md"))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
