@@ -377,3 +377,17 @@ def test_critic_warmup_keeps_the_cloned_actor_while_the_critics_learn(tmp_path):
     assert not all(torch.equal(a, b) for a, b in zip(critic0, tr.agents[0].learner.critics[0].parameters()))
     with pytest.raises(ConfigError, match="critic_warmup"):
         get_preset("quick-a2c").with_overrides(["critic_warmup=10"])
+
+
+def test_a_run_leaves_subnormal_floats_alone(tmp_path):
+    """Training flushes denormals for speed, and restores the processor's default when it returns
+    (other code in the process — e.g. hypothesis's float strategies — needs subnormals)."""
+    import numpy as np
+
+    tiny = np.array([5e-324])
+    cfg = get_preset("quick-sac").with_overrides(["episodes=2", "eval_every=0", "eval_episodes=0", "channels=4",
+                                                  "batch_size=4"])
+    tr = Trainer(cfg, tmp_path, tensorboard=False)
+    tr.run()
+    tr.close()
+    assert (tiny * 1.0)[0] > 0.0

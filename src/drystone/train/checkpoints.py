@@ -89,9 +89,6 @@ def load_policy(path: Path | str) -> Policy:
     payload = load_checkpoint(path)
     cfg = TrainConfig.from_dict(payload["config"])
     torch.set_num_threads(cfg.threads)
-    # denormal floats (weights and gradients that decay towards 0) made updates 7x slower on the
-    # 2-core machine (1.77 s against 0.25 s for one expert-iteration update after 2 000 steps)
-    torch.set_flush_denormal(True)
     env = make_env(cfg)
     observer = Observer.for_env(env, cfg.encoder)
     learners: list[Learner] = []

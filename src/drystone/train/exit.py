@@ -333,9 +333,9 @@ class ExItTrainer(RunBase):
         self._stop = True
 
     # ------------------------------------------------------------------ the loop
-    def run(self, callback: Callable[[Any], None] | None = None) -> RunResult:
-        """Train until the budget is spent or a stop is requested; ``callback(self)`` after every
-        rollout, planned state and fit (``self.phase`` says which phase runs)."""
+    def _run(self, callback: Callable[[Any], None] | None = None) -> RunResult:
+        """The loop of :meth:`RunBase.run`: ``callback(self)`` after every rollout, planned state and fit
+        (``self.phase`` says which phase runs)."""
         self.wall_offset, self._t0 = self.wall_s, time.perf_counter()
         status: Literal["finished", "interrupted"] = "finished"
         self._callback = callback

@@ -158,9 +158,6 @@ class RunBase:
             raise ConfigError(f"{self.out_dir} already holds a run ({existing[0]}); resume it, pass overwrite=True "
                               "or choose another directory")
         torch.set_num_threads(cfg.threads)
-        # denormal floats (weights and gradients that decay towards 0) made updates 7x slower on the
-        # 2-core machine (1.77 s against 0.25 s for one expert-iteration update after 2 000 steps)
-        torch.set_flush_denormal(True)
         seeds = [self._seed_of(s) for s in np.random.SeedSequence(cfg.seed).spawn(5)]
         torch.manual_seed(seeds[0])
         return existing, seeds
@@ -169,6 +166,21 @@ class RunBase:
     def _seed_of(seq: np.random.SeedSequence) -> int:
         """One integer seed of a seed sequence (a subclass may keep its own, so its runs stay reproducible)."""
         return _seed_from(seq)
+
+    def run(self, callback: Callable[[Any], None] | None = None) -> RunResult:
+        """Train until the budget is spent or a stop is requested; ``callback(self)`` after each episode
+        (and, for expert iteration, after each planned state and fit).  Denormal floats are flushed to
+        zero while the run trains and the processor's default is restored afterwards: weights and
+        gradients decaying towards 0 made updates 7x slower on the 2-core machine (an expert-iteration
+        update: 1.77 s against 0.25 s after 2 000 updates)."""
+        torch.set_flush_denormal(True)
+        try:
+            return self._run(callback)
+        finally:
+            torch.set_flush_denormal(False)
+
+    def _run(self, callback: Callable[[Any], None] | None) -> RunResult:
+        raise NotImplementedError  # pragma: no cover
 
     def _write_evaluation(self, results: dict[str, dict[int, GapStats]]) -> None:
         """``eval.csv`` rows (per policy and gap, then the gap buckets), TensorBoard scalars, and
@@ -305,8 +317,8 @@ class Trainer(RunBase):
         self._stop = True
 
     # ------------------------------------------------------------------ the loop
-    def run(self, callback: Callable[[Trainer], None] | None = None) -> RunResult:
-        """Train until the budget is spent or a stop is requested; ``callback(self)`` after each episode."""
+    def _run(self, callback: Callable[[Trainer], None] | None = None) -> RunResult:  # type: ignore[override]
+        """The loop of :meth:`RunBase.run`."""
         self.wall_offset, self._t0 = self.wall_s, time.perf_counter()
         status: Literal["finished", "interrupted"] = "finished"
         try:
