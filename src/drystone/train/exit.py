@@ -355,10 +355,6 @@ class ExItTrainer(RunBase):
             self.recorder.flush()
         return RunResult(status, self.episode, self.env_steps, self.updates, self.wall_s, path, self.last_eval)
 
-    def close(self) -> None:
-        """Close the log files."""
-        self.recorder.close()
-
     def _tick(self, phase: str) -> None:
         self.phase = phase
         if self._callback is not None:

@@ -182,6 +182,10 @@ class RunBase:
     def _run(self, callback: Callable[[Any], None] | None) -> RunResult:
         raise NotImplementedError  # pragma: no cover
 
+    def close(self) -> None:
+        """Close the log files."""
+        self.recorder.close()
+
     def _write_evaluation(self, results: dict[str, dict[int, GapStats]]) -> None:
         """``eval.csv`` rows (per policy and gap, then the gap buckets), TensorBoard scalars, and
         :attr:`last_eval`."""
@@ -352,10 +356,6 @@ class Trainer(RunBase):
         finally:
             self.recorder.flush()
         return RunResult(status, self.episode, self.env_steps, self.updates, self.wall_s, path, self.last_eval)
-
-    def close(self) -> None:
-        """Close the log files."""
-        self.recorder.close()
 
     def _store(self, agent: int, o: Observation, a: int, r: float, o2: Observation, terminal: bool) -> None:
         self.agents[agent].buffer.add(o, a, r, o2, terminal)  # type: ignore[arg-type]
