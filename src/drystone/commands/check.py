@@ -17,7 +17,7 @@ File format (drystone.structure/1, JSON):
    "physics": {"friction": 0.5, "kernel": 0.2, "density": 1.0, "robots": 2,
                "robot_max_force": 1000.0, "robot_max_torque": 0.0},   (every key optional)
    "grounds": [{"cells": [[x, y, r], ...]}, ...],                      (order = region id)
-   "blocks":  [{"shape": "hexagon", "cells": [[x, y, r], ...], "held_by": 0}, ...]}
+   "blocks":  [{"shape": "hexagon", "cells": [[x, y, r], ...], "held_by": 0}, ...]}   (optional)
 
   A cell is [x, y, r]: r = 0 an up triangle, r = 1 a down triangle hanging below lattice line y;
   the grid holds 0 <= x < W, 0 <= y < H.  Blocks are listed in placement order.  "shape" is one of
@@ -25,7 +25,12 @@ File format (drystone.structure/1, JSON):
   in any order) or absent for a custom block (any edge-connected set of cells).  A ground is any
   non-empty set of cells.  "held_by" is a robot index below "robots"; each robot holds at most one
   block.  A block may carry its own "friction".  "robot_max_force" is one number (the bound on |Fx|
-  and |Fy|) or a pair [Fx_max, Fy_max]; "robot_max_torque" bounds |M|.
+  and |Fy|) or a pair [Fx_max, Fy_max]; "robot_max_torque" bounds |M|.  Without "blocks" (or with
+  "blocks": []) the file describes the grounds alone: a verdict like any other ("stable, not
+  connected" for two grounds; the human-readable line says "no blocks"), not an error.  A key that is
+  not in the format (a typo such as "block") is an error.
+
+  FILE may be - for standard input.  Files are UTF-8, with or without a byte-order mark.
 
 Verdict (--json prints one object per file; several files give JSON Lines with a "file" key):
 
@@ -44,7 +49,20 @@ several files a malformed one gets {"file": ..., "error": "..."} and the others 
 """
 
 
-def _human(name: str, v: dict[str, Any], out: TextIO) -> None:
+def read_text(name: str) -> str:
+    """The text of file ``name`` (``-``: standard input), UTF-8 with or without a byte-order mark.
+
+    Raises:
+        OSError: the file cannot be read.
+        UnicodeDecodeError: the file is not UTF-8.
+    """
+    if name == "-":
+        return sys.stdin.buffer.read().decode("utf-8-sig")
+    with open(name, encoding="utf-8-sig") as fh:
+        return fh.read()
+
+
+def _human(name: str, v: dict[str, Any], out: TextIO, n_blocks: int) -> None:
     if v["collision"] or v["out_of_bounds"]:
         what = " and ".join(
             w for w, flag in (("collision", v["collision"]), ("out of bounds", v["out_of_bounds"])) if flag
@@ -56,7 +74,7 @@ def _human(name: str, v: dict[str, Any], out: TextIO) -> None:
         return
     state = "stable" if v["stable"] else "UNSTABLE"
     conn = "connected" if v["connected"] else "not connected"
-    out.write(f"{name}: {state}, {conn}\n")
+    out.write(f"{name}: {state}, {conn}" + (" (no blocks: the grounds alone)" if n_blocks == 0 else "") + "\n")
     for r in v["robots"]:
         if r["force"] is None:
             out.write(f"  robot {r['robot']} holds block {r['block']}\n")
@@ -79,27 +97,27 @@ def cmd_check(args: argparse.Namespace) -> int:
     several = len(args.files) > 1
     status = 0
     for name in args.files:
+        shown = "<stdin>" if name == "-" else name
         try:
-            with open(name, encoding="utf-8") as fh:
-                text = fh.read()
+            text = read_text(name)
             spec = loads_structure(text)
         except (OSError, UnicodeDecodeError, StructureFileError) as exc:
             msg = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
             status = 2
             if args.json and several:
-                print(json.dumps({"file": name, "error": msg}))
+                print(json.dumps({"file": shown, "error": msg}))
             else:
-                print(f"drystone check: {name}: {msg}", file=sys.stderr)
+                print(f"drystone check: {shown}: {msg}", file=sys.stderr)
             continue
         v = verdict(spec)
         if "error" in v:
             status = max(status, 1)
         if args.json:
             if several:
-                v = {"file": name, **v}
+                v = {"file": shown, **v}
             print(json.dumps(v))
         else:
-            _human(name, v, sys.stdout)
+            _human(shown, v, sys.stdout, n_blocks=len(spec.blocks))
     return status
 
 
@@ -109,7 +127,7 @@ def add_commands(subparsers: Any) -> None:
         "check", help="check structure files (stability, collision, connection)",
         description=CHECK_HELP, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    check.add_argument("files", nargs="+", metavar="FILE", help="drystone.structure/1 JSON files")
+    check.add_argument("files", nargs="+", metavar="FILE", help="drystone.structure/1 JSON files (- for standard input)")
     check.add_argument("--json", action="store_true", help="print the verdict as JSON (JSON Lines for several files)")
     check.set_defaults(func=cmd_check)
 

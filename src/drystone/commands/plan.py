@@ -9,6 +9,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from drystone.commands.outputs import prepare_output
+
 PLAN_HELP = """\
 Plan a bridge across a gap by searching with the exact simulator (beam search and MCTS, see
 docs/results.md), verify it by replaying it, and write it as a drystone.episode/1 file.
@@ -53,8 +55,9 @@ def _cmd_plan_gaps(args: argparse.Namespace) -> int:
         gaps = parse_seeds(args.gaps)
     except ValueError:
         return fail(f"--gaps {args.gaps!r}: write N, LO-HI or a comma-separated list (e.g. 1-19 or 3,5,8-10)")
-    if args.output.exists() and not args.output.is_dir():
-        return fail(f"with --gaps, -o must be a folder; {args.output} is a file")
+    problem = prepare_output(args.output, folder=True)
+    if problem:
+        return fail(f"with --gaps, -o is a folder: {problem}")
     try:
         results = plan_gaps(args.setup, gaps, args.mode, args.budget, args.seed, args.algorithm,
                             out_dir=args.output, use_ray=args.ray, address=args.address, temp_dir=args.ray_temp)
@@ -82,6 +85,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print(f"drystone plan: --algorithm {args.algorithm}: unknown search; choose one of {', '.join(SEARCHES)}",
               file=sys.stderr)
         return 2
+    if args.gaps is not None and args.gap is not None:
+        print("drystone plan: give --gap N (one plan) or --gaps LIST (several), not both", file=sys.stderr)
+        return 2
     if args.gaps is not None:
         return _cmd_plan_gaps(args)
     if args.gap is None:
@@ -108,9 +114,17 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if not math.isfinite(args.budget) or args.budget <= 0:
         print("drystone plan: --budget must be a positive number of seconds", file=sys.stderr)
         return 2
-    for opt, path, suffix in (("--gif", args.gif, ".gif"), ("--html", args.html, ".html")):
-        if path is not None and path.suffix.lower() != suffix:
+    # every output is checked (and its folder created) before the search spends its budget
+    for opt, path, suffix in (("-o", args.output, ".json"), ("--gif", args.gif, ".gif"),
+                              ("--html", args.html, ".html")):
+        if path is None:
+            continue
+        if path.suffix.lower() != suffix:
             print(f"drystone plan: {opt} needs a file name ending in {suffix}, got {path}", file=sys.stderr)
+            return 2
+        problem = prepare_output(path)
+        if problem:
+            print(f"drystone plan: {opt} {path}: {problem}", file=sys.stderr)
             return 2
     hooks: dict[str, Any] = {}
     algorithm = args.algorithm
@@ -120,7 +134,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
             guide = load_guide(args.guide, task=make_gap(cfg.layout, args.gap))
         except ImportError as exc:
-            print(f"drystone plan: --guide needs torch ({exc.name} is missing): pip install 'drystone[graph]'",
+            extra = "graph" if (exc.name or "").startswith("torch_geometric") else "learn"
+            print(f"drystone plan: --guide needs {exc.name}, which is not installed: pip install 'drystone[{extra}]'",
                   file=sys.stderr)
             return 2
         except (OSError, ValueError) as exc:

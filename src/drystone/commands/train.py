@@ -51,10 +51,17 @@ def _error(cmd: str, msg: str) -> int:
 def _needs_torch(cmd: str) -> int | None:
     try:
         import torch  # noqa: F401
-        import torch_geometric  # noqa: F401
     except ImportError as exc:
-        return _error(cmd, f"{exc.name} is not installed; install the learners with pip install 'drystone[graph,learn]'")
+        return _error(cmd, f"{exc.name} is not installed; install the learners with pip install 'drystone[learn]'")
     return None
+
+
+def _missing(cmd: str, exc: ImportError) -> int:
+    """The one-line error of a learner whose optional package is missing (the graph encoder's
+    torch_geometric: a CNN run never needs it)."""
+    extra = "graph" if (exc.name or "").startswith("torch_geometric") else "learn"
+    return _error(cmd, f"{exc.name} is not installed (needed by this run's encoder or learner); "
+                       f"pip install 'drystone[{extra}]'")
 
 
 def add_commands(subparsers: Any) -> None:
@@ -97,13 +104,18 @@ def _list_presets() -> int:
 
 
 def _list_keys() -> int:
-    from drystone.train.config import TrainConfig, known_keys
+    import textwrap
+
+    from drystone.train.config import TrainConfig, describe_key, known_keys
 
     default = TrainConfig()
     for key, section in known_keys().items():
         obj = getattr(default, section) if section else default
         full = f"{section}.{key}" if section else key
         sys.stdout.write(f"{full} = {getattr(obj, key)!r}\n")
+        text = describe_key(full)
+        if text:
+            sys.stdout.write(textwrap.fill(text, 100, initial_indent="    ", subsequent_indent="    ") + "\n")
     return 0
 
 
@@ -138,10 +150,21 @@ def cmd_train(args: argparse.Namespace) -> int:
             out = Path(args.out or f"runs/{cfg.preset}-seed{cfg.seed}")
             if (out / CHECKPOINT_NAME).exists():
                 return _error("train", f"{out} already holds a run; continue it with --resume or choose another --out")
+            from drystone.commands.outputs import prepare_output
+
+            if (problem := prepare_output(out, folder=True)) is not None:
+                return _error("train", f"--out {out}: {problem}")
             trainer = make_trainer(cfg, out, tensorboard=not args.no_tensorboard)
     except (ConfigError, FileNotFoundError) as exc:
         return _error("train", str(exc))
+    except ImportError as exc:
+        return _missing("train", exc)
+    except OSError as exc:
+        return _error("train", f"{exc.filename or args.out}: {exc.strerror or exc}")
 
+    if not args.no_tensorboard and trainer.recorder.writer is None:
+        sys.stderr.write("drystone train: note: TensorBoard is not installed, so the run writes its CSV logs "
+                         "only; pip install 'drystone[learn]' for TensorBoard event files\n")
     progress = None
     if not args.no_progress:
         from drystone.train.progress import Progress
@@ -224,6 +247,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
         policy = load_policy(path)
     except (ConfigError, FileNotFoundError) as exc:
         return _error("eval", str(exc))
+    except ImportError as exc:
+        return _missing("eval", exc)
     if not policy.gaps:
         return _error("eval", "the checkpoint's layout has no gaps to evaluate")
     gaps = list(policy.gaps) if want is None else want

@@ -13,6 +13,13 @@ import tempfile
 from pathlib import Path
 
 
+def _discard(tmp: str) -> None:
+    try:
+        os.unlink(tmp)
+    except OSError:
+        pass
+
+
 def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> Path:
     """Write ``data`` to ``path`` atomically: a temporary file in the same folder, then ``os.replace``.
 
@@ -21,7 +28,8 @@ def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> Path:
     ``open`` would give it, not the ``0o600`` of a temporary file).
 
     Raises:
-        OSError: the folder does not exist or is not writable.
+        OSError: the folder does not exist or is not writable (its ``filename`` is ``path``, never the
+            temporary file's name).
     """
     target = Path(path)
     folder = target.parent if str(target.parent) else Path(".")
@@ -31,7 +39,10 @@ def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> Path:
         mask = os.umask(0)
         os.umask(mask)
         mode = 0o666 & ~mask
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    except OSError as exc:  # name the file the caller asked for, not the temporary one
+        raise OSError(exc.errno, exc.strerror, str(target)) from None
     try:
         os.fchmod(fd, mode)
         with os.fdopen(fd, "wb") as fh:
@@ -39,10 +50,10 @@ def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> Path:
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
+    except OSError as exc:
+        _discard(tmp)
+        raise OSError(exc.errno, exc.strerror, str(target)) from None
     except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+        _discard(tmp)
         raise
     return target

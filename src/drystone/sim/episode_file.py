@@ -161,7 +161,7 @@ def load_episode(path: str | os.PathLike[str]) -> EpisodeSpec:
         OSError: the file cannot be read.
         EpisodeFileError: bad JSON or malformed content.
     """
-    return loads_episode(Path(path).read_text(encoding="utf-8"))
+    return loads_episode(Path(path).read_text(encoding="utf-8-sig"))
 
 
 # ---------------------------------------------------------------------------------------- writing

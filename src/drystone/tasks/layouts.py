@@ -254,7 +254,7 @@ class FixedLayout:
     @classmethod
     def from_file(cls, path: str | Path, start_ground: int = -1) -> FixedLayout:
         """The grounds of a structure file (its blocks are ignored)."""
-        spec = loads_structure(Path(path).read_text(encoding="utf-8"))
+        spec = loads_structure(Path(path).read_text(encoding="utf-8-sig"))
         spec = type(spec)(spec.width, spec.height, spec.physics, spec.grounds, spec.ground_friction, ())
         built = build(spec).structure
         assert built is not None

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import inspect
 import math
+import re
 import types
 import typing
 from dataclasses import dataclass, field, fields, replace
@@ -307,6 +309,40 @@ def known_keys() -> dict[str, str]:
                 raise RuntimeError(f"override key {f.name!r} is ambiguous")
             out[f.name] = section
     return out
+
+
+def _attribute_docs(cls: type[Any]) -> dict[str, str]:
+    """``{field: description}`` from the ``Attributes:`` section of ``cls``'s docstring (Google style:
+    ``name: text`` lines, continuation lines indented deeper; ``a, b: text`` describes both)."""
+    doc = inspect.getdoc(cls) or ""
+    out: dict[str, str] = {}
+    if "Attributes:" not in doc:
+        return out
+    names: list[str] = []
+    for line in doc.split("Attributes:", 1)[1].splitlines():
+        if not line.strip():
+            continue
+        if not line.startswith(" "):  # the next section
+            break
+        head = re.match(r"^    ([A-Za-z_][\w, ]*):\s*(.*)$", line)
+        if head:
+            names = [n.strip() for n in head.group(1).split(",")]
+            for n in names:
+                out[n] = head.group(2).strip()
+        elif names:
+            for n in names:
+                out[n] += " " + line.strip()
+    return out
+
+
+def describe_key(key: str) -> str:
+    """One line that says what override key ``key`` (``name`` or ``section.name``) means, from the
+    configuration classes' docstrings (empty when a field is undocumented)."""
+    section, _, name = key.rpartition(".")
+    cls = _SECTIONS.get(section, TrainConfig)
+    text = _attribute_docs(cls).get(name, "")
+    text = re.sub(r":\w+:`~?([^`]+)`", r"\1", text)  # :func:`drystone.x` -> drystone.x
+    return text.replace("``", "")
 
 
 def _set(cfg: TrainConfig, key: str, value: str) -> TrainConfig:
