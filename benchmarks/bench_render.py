@@ -37,8 +37,8 @@ from drystone.sim import (
     Structure,
     catalogue,
     feasible_placements,
-    replay,
 )
+from drystone.game import replay
 
 SHAPES = [catalogue(n) for n in ("hexagon", "linkr", "linkl", "linkh")]
 WIDTH, HEIGHT, GAP, BLOCKS = 30, 20, 6, 30

@@ -127,19 +127,21 @@ def test_bad_options_are_rejected() -> None:
 # --------------------------------------------------------------------------- colours read from the pixels
 
 
-def test_block_beyond_the_robot_limit_is_drawn_in_the_top_colour() -> None:
+@pytest.mark.parametrize("scale", ["auto", "robot"])
+def test_block_beyond_the_robot_limit_is_drawn_in_the_top_colour(scale: str) -> None:
     # the held cantilever needs Fy = 6 from its robot; a robot limit of 0.01 is far too weak
     s = cantilever(Physics(robot_max_force=(0.01, 0.01)))
-    pic = structure_picture(s, RenderOptions(size=(640, 400), crop=True, robots=False))
+    opts = RenderOptions(size=(640, 400), robots=False, load_scale=scale)  # type: ignore[arg-type]
+    pic = structure_picture(s, opts)
     assert not pic.scene.stable
     assert any(fp.kind == "robot_force" for fp in pic.scene.failure_points)
     assert block_loads(pic.scene)[1] > 1
     assert np.abs(rgb_at(pic, s.block(1).centroid) - cmap255(1.0)).max() < 12
 
 
-def test_unloaded_block_is_drawn_in_the_bottom_colour() -> None:
+def test_unloaded_block_is_drawn_in_the_bottom_colour_on_the_robot_scale() -> None:
     s = cantilever(held=True)  # the robot limit is 1000: the loads are about 6 / 1000
-    pic = structure_picture(s, RenderOptions(size=(640, 400), crop=True, robots=False))
+    pic = structure_picture(s, RenderOptions(size=(640, 400), crop=True, robots=False, load_scale="robot"))
     assert pic.scene.stable
     loads = block_loads(pic.scene)
     assert np.all(loads < 0.02)
@@ -150,7 +152,7 @@ def test_unloaded_block_is_drawn_in_the_bottom_colour() -> None:
 def test_block_colour_follows_the_load_continuously() -> None:
     # the robot holds the cantilever with Fy = 6: with a limit of 12 the block is half-way up the map
     s = cantilever(Physics(robot_max_force=(12.0, 12.0)))
-    pic = structure_picture(s, RenderOptions(size=(640, 400), crop=True, robots=False))
+    pic = structure_picture(s, RenderOptions(size=(640, 400), crop=True, robots=False, load_scale="robot"))
     assert pic.scene.result.robot_force(0) == pytest.approx((0.0, 6.0))
     assert block_loads(pic.scene)[1] == pytest.approx(0.5)
     assert np.abs(rgb_at(pic, s.block(1).centroid) - cmap255(0.5)).max() < 12
@@ -218,7 +220,8 @@ def test_force_arrows_robot_force_in_the_robot_colour() -> None:
     # the robot's force points up from the dot: its shaft lies above the dot, in the robot's colour
     shaft = s.block(1).centroid + np.array([0.0, 0.6])
     assert np.abs(rgb_at(pic, shaft, r=0) - hex255(ROBOT_COLOURS[0])).max() < 25
-    without = structure_picture(s, RenderOptions(size=(640, 400), crop=True, caption=False))
+    # (on the robot scale the block is dark blue; on the auto scale it is as yellow as robot 0)
+    without = structure_picture(s, RenderOptions(size=(640, 400), caption=False, load_scale="robot"))
     assert np.abs(rgb_at(without, shaft, r=0) - hex255(ROBOT_COLOURS[0])).max() > 60
 
 

@@ -1,6 +1,9 @@
 """Regenerate the README's picture and animation: ``python docs/figures/make_readme_figures.py``.
 
-Both come from shipped files, drawn by ``drystone.render``:
+All are drawn by ``drystone.render`` with its defaults — cropped to the structure and the grounds near it;
+blocks coloured by load on the "auto" scale (the largest load in the picture, or in any frame of an
+animation, is the top of the colour map) with the colour bar that states it — and with the force arrows
+(dark edge, white halo):
 
 * ``docs/figures/arch-held.png`` — ``examples/arch-hexagons-gap3-held.json``: the thesis's three-hexagon
   arch across gap 3, standing only because robot 0 holds the last hexagon (its dot), with the contact
@@ -33,13 +36,13 @@ def main() -> None:
     assert s is not None
     picture = structure_picture(
         s,
-        RenderOptions(size=SIZE, dpi=DPI, forces=True, colorbar=True, crop=True, arrow_length=1.2),
+        RenderOptions(size=SIZE, dpi=DPI, forces=True, arrow_length=1.2),
         caption="three hexagons across gap 3 stand while robot 0 holds the last one",
     )
     png = picture.save(FIGURES / "arch-held.png")
     rep = replay(load_episode(ROOT / "examples" / "episodes" / "arch-gap3.json"))
     gif = save_animation(
-        rep, FIGURES / "arch-gap3.gif", RenderOptions(size=SIZE, dpi=DPI, forces=True, crop=True), fps=1.0
+        rep, FIGURES / "arch-gap3.gif", RenderOptions(size=SIZE, dpi=DPI, forces=True), fps=1.0
     )
     cfg = make_config("exp5.3")
     outputs = [png, gif]
@@ -48,13 +51,11 @@ def main() -> None:
         found = plan(task.structure, cfg.block_shapes, start_ground=task.start_ground, budget=60, seed=0).plan
         assert found is not None, f"no plan for gap {gap}"
         rep = replay(plan_episode(task.structure, found, cfg.block_shapes, title=f"gap {gap}, planned"))
-        wide = RenderOptions(size=(960, 440), dpi=110.0, forces=True, crop=True)
+        wide = RenderOptions(size=(960, 440), dpi=110.0, forces=True)
         if gap == 10:
             outputs.append(save_animation(rep, FIGURES / "bridge-gap10.gif", wide, fps=1.5))
         else:
-            opts = RenderOptions(size=(960, 440), dpi=110.0, forces=True, crop=True, colorbar=True)
-            pic = frame_picture(rep.frames[-1], opts)
-            outputs.append(pic.save(FIGURES / "bridge-gap19.png"))
+            outputs.append(frame_picture(rep.frames[-1], wide).save(FIGURES / "bridge-gap19.png"))
     for path in outputs:
         print(f"wrote {path.relative_to(ROOT)}")
 

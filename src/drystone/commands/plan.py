@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from drystone.commands.outputs import prepare_output
+from drystone.commands.render_args import add_render_options, render_options_from
 
 PLAN_HELP = """\
 Plan a bridge across a gap by searching with the exact simulator (beam search and MCTS, see
@@ -114,6 +115,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if not math.isfinite(args.budget) or args.budget <= 0:
         print("drystone plan: --budget must be a positive number of seconds", file=sys.stderr)
         return 2
+    try:
+        opts = render_options_from(args)
+    except ValueError as exc:
+        print(f"drystone plan: {exc}", file=sys.stderr)
+        return 2
     # every output is checked (and its folder created) before the search spends its budget
     for opt, path, suffix in (("-o", args.output, ".json"), ("--gif", args.gif, ".gif"),
                               ("--html", args.html, ".html")):
@@ -176,11 +182,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     )
     for extra in (args.gif, args.html):
         if extra:
-            from drystone.render import RenderOptions, save_animation
+            from drystone.render import save_animation
 
-            opts = RenderOptions(size=(960, 540), forces=True, crop=True, colorbar=extra.suffix == ".html")
             try:
-                path = save_animation(rep, extra, opts)
+                path = save_animation(rep, extra, opts, fps=args.fps)
             except (OSError, ValueError) as exc:
                 print(f"drystone plan: cannot write {extra}: {exc}", file=sys.stderr)
                 return 2
@@ -215,6 +220,8 @@ def add_commands(subparsers: Any) -> None:
                    help="with --guide: the learner's critic evaluates new leaves instead of rollouts")
     p.add_argument("--gif", type=Path, help="also write an animated GIF")
     p.add_argument("--html", type=Path, help="also write a self-contained HTML animation")
+    pictures = p.add_argument_group("pictures (--gif, --html; the same options as drystone render)")
+    add_render_options(pictures, size=(960, 540), forces=True)
     p.set_defaults(func=cmd_plan)
 
 

@@ -7,6 +7,10 @@ import json
 import sys
 from typing import Any
 
+from drystone.commands.check import read_text
+from drystone.commands.outputs import prepare_output
+from drystone.commands.render_args import add_render_options, render_options_from
+
 RENDER_HELP = """\
 Draw a structure file, or replay and animate an episode file (the thesis's pictures, §2.1 and §2.2.9).
 
@@ -17,12 +21,21 @@ OUT's suffix chooses the output:
   .gif, .html  an animation of the episode, one frame per state (setup, then after every action); the
                HTML page embeds every frame and plays offline (play/pause, step, slider, arrow keys)
 
-What is drawn: grounds dark grey; each block filled by the force acting on it relative to the
-smallest robot force limit (plasma colour map: dark blue = no force, yellow = at or beyond what a robot
-can hold); a dot in the robot's colour on each held block; the next placement of an episode outlined in
-the acting robot's colour; failure points of an unstable structure as thick red arrows (soft LP).
---forces adds the contact forces (resultant per interface), the weights and the robots' forces, the
-largest one drawn one side length long.  Each frame's LP is solved once.
+What is drawn: grounds dark grey; each block filled by the force acting on it (plasma colour map: dark
+blue = no force, yellow = the top of the load scale), with a colour bar that states the scale; a dot in
+the robot's colour on each held block; the next placement of an episode outlined in the acting robot's
+colour; failure points of an unstable structure as thick red arrows (soft LP).  The view is cropped to
+the structure and the grounds near it (--no-crop: the whole grid).  --forces adds the contact forces
+(resultant per interface), the weights and the robots' forces, the largest one drawn one side length
+long, each with a dark edge and a white halo.  Each frame's LP is solved once.
+
+The load scale (--load-scale): auto (default) puts the largest load in the picture -- in any frame of
+an animation, so that colours compare across frames -- at the top of the colour map; robot is the
+thesis's scale, the smallest robot force limit (yellow = at or beyond what a robot can hold; with the
+default limit of 1000 every block of a bridge is the same dark blue); a NUMBER is that many weight
+units.  An unstable structure has no forces (its blocks count at their weight): auto takes the largest
+load of the standing frames, and a picture of an unstable structure alone uses the robot scale; a held
+block whose robot cannot hold it is always yellow.
 
 Episode file format (drystone.episode/1, JSON):
 
@@ -45,13 +58,6 @@ written; 1 when the LP solver fails.
 """
 
 
-def _size(text: str) -> tuple[int, int]:
-    parts = text.lower().split("x")
-    if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT in pixels, such as 800x450, got {text!r}")
-    return int(parts[0]), int(parts[1])
-
-
 def cmd_render(args: argparse.Namespace) -> int:
     """``drystone render FILE -o OUT``: draw or animate a file; the exit status (see :data:`RENDER_HELP`)."""
     from drystone.game.replay import replay
@@ -68,8 +74,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     if suffix not in ("png", "svg", "gif", "html"):
         return fail(f"{out}: the output file must end in .png, .svg, .gif or .html")
     try:
-        with open(name, encoding="utf-8") as fh:
-            data = json.load(fh)
+        data = json.loads(read_text(name))
     except (OSError, UnicodeDecodeError) as exc:
         msg = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         return fail(f"{name}: {msg}")
@@ -88,16 +93,15 @@ def cmd_render(args: argparse.Namespace) -> int:
     except (StructureFileError, EpisodeFileError) as exc:
         return fail(f"{name}: {exc}")
 
-    from drystone.render import RenderOptions, frame_picture, save_animation, spec_picture
+    from drystone.render import frame_picture, save_animation, spec_picture
 
     try:
-        options = RenderOptions(
-            size=args.size, dpi=args.dpi, grid=args.grid, colorbar=args.colorbar, forces=args.forces,
-            robots=not args.no_robots, arms=args.arms, failures=not args.no_failures,
-            caption=not args.no_caption, crop=args.crop,
-        )
+        options = render_options_from(args)
     except ValueError as exc:
         return fail(str(exc))
+    problem = prepare_output(out)
+    if problem:
+        return fail(f"-o {out}: {problem}")
     try:
         if fmt == FORMAT:
             if suffix in ("gif", "html"):
@@ -155,29 +159,11 @@ def add_commands(subparsers: Any) -> None:
     render.add_argument("file", metavar="FILE", help="a drystone.structure/1 or drystone.episode/1 JSON file")
     render.add_argument("-o", "--output", metavar="OUT", required=True,
                         help="output file: .png or .svg (a picture), .gif or .html (an episode's animation)")
-    render.add_argument("--size", type=_size, default=(800, 450), metavar="WxH",
-                        help="picture size in pixels, respected exactly (default 800x450)")
-    render.add_argument("--dpi", type=float, default=100.0,
-                        help="dots per inch: the size of text and lines relative to the pixels (default 100)")
-    render.add_argument("--forces", action="store_true",
-                        help="draw the force arrows: contact resultants, weights, robot forces")
-    render.add_argument("--grid", action="store_true", help="draw the isometric grid")
-    render.add_argument("--colorbar", action="store_true",
-                        help="draw the colour bar of the block load (force / robot limit)")
-    render.add_argument("--crop", action="store_true",
-                        help="show the structure's surroundings instead of the whole grid")
-    render.add_argument("--arms", action="store_true", help="draw the robot arms")
-    render.add_argument("--no-robots", action="store_true",
-                        help="leave out the held-block dots and the outlines of intended placements")
-    render.add_argument("--no-failures", action="store_true",
-                        help="leave out the failure points of an unstable structure")
-    render.add_argument("--no-caption", action="store_true", help="leave out the caption line")
+    add_render_options(render)
     render.add_argument("--title", help="caption of a structure picture / title of an episode's HTML page")
     render.add_argument("--frame", type=int, metavar="N",
                         help="episode to .png/.svg: draw frame N (0 = setup, k = after step k; "
                              "negative counts from the end; default the last)")
-    render.add_argument("--fps", type=float, default=2.0,
-                        help="animation speed in frames per second (default 2)")
     render.set_defaults(func=cmd_render)
 
 

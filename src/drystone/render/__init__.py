@@ -2,15 +2,21 @@
 
 The thesis's way of drawing (thesis §2.1, §2.2.9; facts §9):
 
-* grounds dark grey; every block filled with the ``plasma`` colour map by the force acting on it
-  relative to the smallest robot force limit — dark blue = no force, yellow = at or beyond what a robot
-  can hold (a held block: its robot's ``max(|Fx|, |Fy|)``; any other block: the largest of its weight
-  and its interfaces' summed normal forces); an optional colour bar;
+* grounds dark grey; every block filled with the ``plasma`` colour map by the force acting on it (a
+  held block: its robot's ``max(|Fx|, |Fy|)``; any other block: the largest of its weight and its
+  interfaces' summed normal forces) — dark blue = no force, yellow = the top of the load scale; the
+  colour bar states the scale.  By default (``load_scale="auto"``) the top is the largest load in the
+  picture, or in any frame of an animation, so the colours spread; ``load_scale="robot"`` is the
+  thesis's scale, the smallest robot force limit (yellow = at or beyond what a robot can hold), under
+  which the default limit of 1000 leaves every block the same dark blue;
+* by default the view is cropped to the structure and the grounds near it (``crop=False``: the whole
+  grid, as the thesis draws it);
 * a dot in the robot's colour on each held block; an intended placement outlined in the acting robot's
   colour; optional robot arms;
 * optional force arrows: per interface the resultant normal force and friction at the amplitude-weighted
   point, the weight at the centroid (in the colour of the block they act on, thesis Fig. 12), the
-  robots' forces in their colours, all scaled by the largest force;
+  robots' forces in their colours, all scaled by the largest force, each with a dark edge and a white
+  halo so that it reads on any fill;
 * failure points of the soft LP as thick red arrows (thesis Fig. 13).
 
 Nothing here solves an LP more than once per picture or frame: a :class:`Scene` carries the solution,
@@ -31,13 +37,14 @@ Example::
 
 from drystone.render.animate import (
     ANIMATION_FORMATS,
+    check_fps,
     episode_scenes,
     frame_pixels,
     gif_bytes,
     html_page,
     save_animation,
 )
-from drystone.render.draw import RenderOptions, draw_scene, view_box
+from drystone.render.draw import LoadNorm, LoadScale, RenderOptions, draw_scene, load_norm, view_box
 from drystone.render.misfit import SpecPicture, misfit_picture, spec_picture
 from drystone.render.picture import Picture, frame_picture, save_structure, structure_picture
 from drystone.render.plots import (
@@ -53,9 +60,11 @@ from drystone.render.scene import (
     ForceArrows,
     Intent,
     Scene,
+    block_forces,
     block_loads,
     failure_markers,
     force_arrows,
+    overloaded_blocks,
     scene_of,
     scene_of_frame,
 )
@@ -71,13 +80,17 @@ __all__ = [
     "FailureMarker",
     "ForceArrows",
     "Intent",
+    "LoadNorm",
+    "LoadScale",
     "Picture",
     "RenderOptions",
     "Scene",
     "SpecPicture",
     "Style",
     "band",
+    "block_forces",
     "block_loads",
+    "check_fps",
     "draw_scene",
     "episode_scenes",
     "failure_markers",
@@ -86,7 +99,9 @@ __all__ = [
     "frame_pixels",
     "gif_bytes",
     "html_page",
+    "load_norm",
     "misfit_picture",
+    "overloaded_blocks",
     "plot_metric_curves",
     "plot_success_by_gap",
     "save_animation",

@@ -2,7 +2,9 @@
 
 Every frame is drawn from the LP solution its :class:`~drystone.game.replay.Frame` carries (solved once
 per frame during the replay; the thesis code solved it again for every block of every frame).  All
-frames share one view, so the structure does not jump.  Frame ``k`` outlines the block of step
+frames share one view, so the structure does not jump, and one load scale (with the default
+``load_scale="auto"`` the largest load of any frame is the top of the colour map), so colours compare
+across frames.  Frame ``k`` outlines the block of step
 ``k + 1`` in the colour of the robot about to place it (thesis Fig. 9), and a failed placement in the
 colour of the robot that tried it.
 
@@ -26,7 +28,7 @@ from PIL import Image
 
 from drystone.game.replay import Replay
 from drystone.render import _figure
-from drystone.render.draw import Box, RenderOptions, caption_lines, draw_scene, view_box
+from drystone.render.draw import Box, LoadNorm, RenderOptions, caption_lines, draw_scene, load_norm, view_box
 from drystone.render.scene import Scene, scene_of_frame
 from drystone.sim.atomic import write_atomic
 
@@ -41,21 +43,26 @@ def episode_scenes(rep: Replay, intents: bool = True) -> list[Scene]:
     return [scene_of_frame(f, actions[f.index] if intents and f.index + 1 < n else None) for f in rep.frames]
 
 
-def frame_pixels(scenes: Sequence[Scene], options: RenderOptions, box: Box | None = None) -> list[np.ndarray]:
-    """Draw every scene with one shared view; ``[height, width, 3]`` uint8 arrays."""
+def frame_pixels(
+    scenes: Sequence[Scene], options: RenderOptions, box: Box | None = None, norm: LoadNorm | None = None
+) -> list[np.ndarray]:
+    """Draw every scene with one shared view and one load scale (default :func:`view_box` and
+    :func:`~drystone.render.draw.load_norm` of all of them); ``[height, width, 3]`` uint8 arrays."""
     box = box if box is not None else view_box(scenes, options)
+    norm = norm if norm is not None else load_norm(scenes, options)
     rows = (
         max((len(caption_lines(sc.caption, options)) for sc in scenes), default=0) if options.caption else 0
     )
     out = []
     for sc in scenes:
         fig = _figure.new_figure(options.size, options.dpi, options.style.background)
-        draw_scene(fig, sc, options, box, caption_rows=rows)
+        draw_scene(fig, sc, options, box, caption_rows=rows, norm=norm)
         out.append(_figure.rgba(fig)[..., :3].copy())
     return out
 
 
-def _check_fps(fps: float) -> None:
+def check_fps(fps: float) -> None:
+    """Raise ``ValueError`` unless ``fps`` is in 0.05..60 frames per second."""
     if not 0.05 <= fps <= 60:
         raise ValueError(f"fps must be in 0.05..60 frames per second, got {fps}")
 
@@ -63,7 +70,7 @@ def _check_fps(fps: float) -> None:
 def gif_bytes(frames: Sequence[np.ndarray], fps: float = 2.0, hold_last: float = 3.0) -> bytes:
     """An endlessly looping GIF of ``frames`` (``[h, w, 3]`` uint8) at ``fps``; the last frame shows
     ``hold_last`` times as long."""
-    _check_fps(fps)
+    check_fps(fps)
     if not frames:
         raise ValueError("an animation needs at least one frame")
     images = [
@@ -185,7 +192,7 @@ def html_page(
     note: str = "",
 ) -> str:
     """A self-contained HTML player of ``frames`` (``[h, w, 3]`` uint8) with one caption per frame."""
-    _check_fps(fps)
+    check_fps(fps)
     if not frames:
         raise ValueError("an animation needs at least one frame")
     if len(captions) != len(frames):
@@ -240,7 +247,7 @@ def save_animation(
         OSError: the file cannot be written.
     """
     fmt = _figure.format_of(path, ANIMATION_FORMATS)
-    _check_fps(fps)
+    check_fps(fps)
     options = options or RenderOptions()
     scenes = episode_scenes(rep, intents=intents and options.robots)
     pixels = frame_pixels(scenes, options)

@@ -1,25 +1,40 @@
 """Drawing a :class:`~drystone.render.scene.Scene` on a matplotlib figure, as the thesis draws it.
 
 Layers, bottom up: the optional isometric grid; grounds (dark grey); blocks filled by their load
-relative to the smallest robot force limit (``plasma``: dark blue = no force, yellow = at or beyond
-the limit); outer sides (grey); the optional robot arms; intended placements outlined in the acting
-robot's colour; a dot in the robot's colour on every held block; the optional force arrows; the
-failure points as thick red arrows; the caption and the optional colour bar.
+(``plasma``: dark blue = no force, yellow = the top of the load scale); outer sides (grey); the
+optional robot arms; intended placements outlined in the acting robot's colour; a dot in the robot's
+colour on every held block; the optional force arrows; the failure points as thick red arrows; the
+caption and the colour bar, whose label states the load scale.
+
+The load scale (``RenderOptions.load_scale``, see :class:`LoadNorm`): ``"auto"`` (the default) puts
+the largest load drawn at the top of the colour map — of the one structure of a picture, of every
+frame of an animation (so that colours compare across frames) — so the blocks' colours spread
+whatever the robots' limit; ``"robot"`` is the thesis's scale, the smallest robot force limit (with
+the default limit of 1000 every block of a bridge is the same dark blue); a number is that many weight
+units.  Loads are :func:`~drystone.render.scene.block_forces`.  An unstable structure has no forces (its
+blocks count at their weight), so ``"auto"`` takes the largest load of the *standing* scenes only and
+falls back to ``"robot"`` when there is none (a picture of an unstable structure alone).  With
+``"auto"`` and ``"robot"`` a held block whose robot cannot hold it
+(:func:`~drystone.render.scene.overloaded_blocks`) is drawn in the top colour, as the thesis does; a
+number draws it at the force its robot would need.
 
 Force arrows (``forces=True``): the resultant normal force and the resultant friction of each
 interface at its amplitude-weighted point, each block's weight at its centroid — all in the colour of
 the block they act on (thesis Fig. 12) — and each robot's force (and torque, as a vertical pair at
 ``±½``) in the robot's colour.  The largest force is drawn ``arrow_length`` side lengths long and the
-others to the same scale.  Nothing here solves an LP: the scene carries the solution.
+others to the same scale.  Every arrow has a thin dark edge inside a light halo, so that it reads on
+dark-blue and on yellow blocks alike, and a shaft at least ``Style.arrow_points`` points wide however
+small the structure is drawn.  Nothing here solves an LP: the scene carries the solution.
 """
 
 from __future__ import annotations
 
+import math
 import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Any, cast
+from typing import Any, Literal, TypeAlias, cast
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -32,11 +47,14 @@ from matplotlib.patches import Circle
 from drystone.render._figure import check_size
 from drystone.render.scene import (
     Scene,
+    block_forces,
     block_loads,
     content_box,
     failure_markers,
     force_arrows,
     grid_box,
+    overloaded_blocks,
+    robot_limit,
 )
 from drystone.render.style import DEFAULT_STYLE, Style
 from drystone.sim import lattice
@@ -45,7 +63,12 @@ from drystone.sim.types import FloatArray
 Box = tuple[float, float, float, float]
 """``(x0, x1, y0, y1)`` in side lengths."""
 
-_MIN_ARROW = 0.05  # arrows shorter than this (side lengths) are not drawn
+_MIN_ARROW = 0.05  # arrows shorter than this (side lengths) or than their shaft width are not drawn
+_MAX_SHAFT = 0.25  # the widest shaft (side lengths) the minimum width in points may ask for
+
+LoadScale: TypeAlias = Literal["auto", "robot"] | float
+"""The top of the block colour map: ``"auto"``, ``"robot"`` or a positive number of weight units."""
+LOAD_SCALES = ("auto", "robot")
 
 
 @dataclass(frozen=True)
@@ -56,13 +79,17 @@ class RenderOptions:
         size: ``(width, height)`` in pixels, respected exactly (PNG) or declared exactly (SVG).
         dpi: dots per inch: how large text and line widths (in points) are relative to the pixels.
         grid: draw the isometric grid.
-        colorbar: draw the load colour bar (force / robot limit) at the right.
+        colorbar: draw the load colour bar at the right; its label states the load scale.
+        load_scale: the load at the top of the colour map: ``"auto"`` the largest load drawn (of every
+            frame of an animation), ``"robot"`` the smallest robot force limit (the thesis), or a
+            positive number of weight units (see the module docstring).
         forces: draw the force arrows (only when the structure stands).
         robots: draw the held-block dots and the intended placements in the robots' colours.
         arms: draw the robot arms (thesis Fig. 6).
         failures: draw the failure points (only when the structure does not stand).
         caption: draw the scene's caption at the top.
-        crop: show the structure's surroundings only, instead of the whole grid.
+        crop: show the structure and the grounds near it (:func:`~drystone.render.scene.content_box`)
+            instead of the whole grid.
         arrow_length: length, in side lengths, of the largest force arrow.
         style: colours and sizes.
     """
@@ -70,13 +97,14 @@ class RenderOptions:
     size: tuple[int, int] = (800, 450)
     dpi: float = 100.0
     grid: bool = False
-    colorbar: bool = False
+    colorbar: bool = True
+    load_scale: LoadScale = "auto"
     forces: bool = False
     robots: bool = True
     arms: bool = False
     failures: bool = True
     caption: bool = True
-    crop: bool = False
+    crop: bool = True
     arrow_length: float = 1.0
     style: Style = field(default=DEFAULT_STYLE)
 
@@ -84,10 +112,93 @@ class RenderOptions:
         check_size(self.size, self.dpi)
         if not 0 < self.arrow_length < 100:
             raise ValueError(f"arrow_length must be in (0, 100) side lengths, got {self.arrow_length}")
+        check_load_scale(self.load_scale)
+
+
+def check_load_scale(value: object) -> None:
+    """Raise ``ValueError`` unless ``value`` is ``"auto"``, ``"robot"`` or a positive finite number."""
+    if isinstance(value, str) and value in LOAD_SCALES:
+        return
+    number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    if number and math.isfinite(float(value)) and float(value) > 0:  # type: ignore[arg-type]
+        return
+    raise ValueError(
+        f"the load scale must be 'auto', 'robot' or a positive number of weight units, got {value!r}"
+    )
+
+
+# ---------------------------------------------------------------------------------------- load scale
+
+
+def _num(v: float) -> str:
+    text = f"{v:.3g}"
+    return f"{v:.0f}" if "e+" in text else text
+
+
+@dataclass(frozen=True)
+class LoadNorm:
+    """How the block loads of one picture or animation map to the colour map: ``load / top``.
+
+    Attributes:
+        mode: ``"auto"``, ``"robot"`` or ``"fixed"`` (a number was given).
+        top: the load (weight units) at the top of the colour map; with ``"robot"`` the smallest robot
+            force limit of the scenes (each scene is still divided by its own, as the thesis does).
+        label: the colour bar's label, which states the scale.
+        beyond: some block is drawn at a value above 1.  The top tick reads "≥ 1" then, and always on
+            the ``"robot"`` and fixed scales; on the ``"auto"`` scale it reads "1" otherwise.
+    """
+
+    mode: Literal["auto", "robot", "fixed"]
+    top: float
+    label: str
+    beyond: bool = False
+
+    def values(self, scene: Scene) -> FloatArray:
+        """``[n_blocks]`` colour-map value of every block of ``scene`` (1 = the top colour; may exceed 1)."""
+        if self.mode == "robot":
+            return block_loads(scene)
+        forces = block_forces(scene)
+        if self.top > 0:
+            out = forces / self.top
+        else:
+            out = np.where(forces > 1e-9, np.inf, 0.0)
+        if self.mode == "auto":
+            over = overloaded_blocks(scene)
+            out[over] = np.maximum(out[over], 1.0)
+        return out
+
+
+def load_norm(scenes: Sequence[Scene], options: RenderOptions) -> LoadNorm:
+    """The load scale shared by ``scenes`` (one picture, or every frame of an animation).
+
+    ``"auto"``: the largest :func:`~drystone.render.scene.block_forces` of the scenes whose structure
+    stands (an unstable one has no forces); when there is none, or no block (all scenes empty), it
+    falls back to ``"robot"``.
+    """
+    scale = options.load_scale
+    if scale == "auto":
+        loads = [block_forces(sc) for sc in scenes if sc.stable]
+        top = max((float(v.max()) for v in loads if len(v)), default=0.0)
+        if top > 1e-9:
+            where = "in picture" if len(scenes) == 1 else "in any frame"
+            return _with_beyond(LoadNorm("auto", top, f"load / {_num(top)} (largest {where})"), scenes)
+        scale = "robot"
+    if scale == "robot":
+        limit = min((robot_limit(sc.structure) for sc in scenes), default=0.0)
+        return _with_beyond(LoadNorm("robot", limit, f"load / robot limit {_num(limit)}"), scenes)
+    top = float(scale)
+    return _with_beyond(LoadNorm("fixed", top, f"load / {_num(top)} (fixed scale)"), scenes)
+
+
+def _with_beyond(norm: LoadNorm, scenes: Sequence[Scene]) -> LoadNorm:
+    beyond = any(bool((norm.values(sc) > 1.0 + 1e-9).any()) for sc in scenes)
+    return LoadNorm(norm.mode, norm.top, norm.label, beyond)
 
 
 def view_box(scenes: Sequence[Scene], options: RenderOptions) -> Box:
-    """The region drawn: the whole grid (thesis), or with ``crop`` the content of all ``scenes``."""
+    """The region drawn: with ``crop`` (the default) the blocks, placements and nearby grounds of all
+    ``scenes`` (:func:`~drystone.render.scene.content_box`), plus room for the arrows and arms; without,
+    the whole grid (as the thesis draws it)."""
     if options.crop:
         margin = 1.0 + (0.6 * options.arrow_length if options.forces else 0.0)
         x0, x1, y0, y1 = content_box(scenes, margin)
@@ -120,7 +231,17 @@ def fit_box(box: Box, ax: Axes, options: RenderOptions) -> Box:
 # ---------------------------------------------------------------------------------------- layout
 
 _CAPTION_PT = 10.0
-_CBAR_PT = (10.0, 46.0)  # bar width, room for its labels (points)
+_CBAR_PT = (10.0, 46.0)  # bar width, room for its tick labels and one label line (points)
+_CBAR_LABEL_PT = 8.0
+
+
+def colorbar_label_lines(label: str, options: RenderOptions) -> list[str]:
+    """The colour bar's label, on two lines (before the bracket) when one does not fit the bar."""
+    bar_pt = 0.8 * options.size[1] * 72.0 / options.dpi
+    if len(label) * 0.6 * _CBAR_LABEL_PT <= bar_pt or " (" not in label:
+        return [label]
+    head, tail = label.split(" (", 1)
+    return [head, "(" + tail]
 
 
 def caption_lines(caption: str, options: RenderOptions) -> list[str]:
@@ -134,15 +255,20 @@ def caption_lines(caption: str, options: RenderOptions) -> list[str]:
     return lines
 
 
-def layout(fig: Figure, options: RenderOptions, caption_rows: int = 0) -> tuple[Axes, Axes | None]:
-    """The main axes (and the colour-bar axes) of a picture on ``fig``, below ``caption_rows`` lines."""
+def layout(
+    fig: Figure, options: RenderOptions, caption_rows: int = 0, label_rows: int = 1
+) -> tuple[Axes, Axes | None]:
+    """The main axes (and the colour-bar axes, with room for ``label_rows`` label lines) of a picture on
+    ``fig``, below ``caption_rows`` lines."""
     w, h = options.size
     px_per_pt = options.dpi / 72.0
     top = min(((0.9 + 1.3 * caption_rows) * _CAPTION_PT * px_per_pt) / h, 0.5) if caption_rows else 0.0
     right = 0.0
     cax = None
     if options.colorbar:
-        bar, room = (v * px_per_pt / w for v in _CBAR_PT)
+        bar_pt, room_pt = _CBAR_PT
+        room_pt += 1.25 * _CBAR_LABEL_PT * (max(label_rows, 1) - 1)
+        bar, room = bar_pt * px_per_pt / w, room_pt * px_per_pt / w
         right = bar + room + 8 * px_per_pt / w
         cax = fig.add_axes((1.0 - right + 4 * px_per_pt / w, 0.1, bar, 0.8))
     ax = fig.add_axes((0.0, 0.0, 1.0 - right, 1.0 - top))
@@ -190,32 +316,39 @@ def _quiver(
     edge: str,
     zorder: float,
     edge_width: float = 0.6,
+    halo: str | None = None,
+    halo_width: float = 0.0,
 ) -> None:
+    """Arrows from ``tails`` ``[k, 2]`` along ``vecs`` ``[k, 2]`` (data units), shaft ``width`` wide,
+    with an ``edge`` of ``edge_width`` points and, with ``halo``, a ring of ``halo_width`` points of
+    that colour around the edge."""
     if len(tails) == 0:
         return
-    keep = np.hypot(vecs[:, 0], vecs[:, 1]) >= _MIN_ARROW
+    # shorter than a shaft width, matplotlib would draw a dot: such arrows are left out
+    keep = np.hypot(vecs[:, 0], vecs[:, 1]) >= max(_MIN_ARROW, width)
     if not keep.any():
         return
     cols = colours if isinstance(colours, str) else [c for c, k in zip(colours, keep) if k]
     t, v = tails[keep], vecs[keep]
+    shape: dict[str, Any] = {
+        "angles": "xy",
+        "scale_units": "xy",
+        "scale": 1.0,
+        "units": "xy",
+        "width": width,
+        "headwidth": 3.2,
+        "headlength": 3.6,
+        "headaxislength": 3.2,
+        "pivot": "tail",
+    }
+    if halo is not None and halo_width > 0:
+        ax.quiver(
+            t[:, 0], t[:, 1], v[:, 0], v[:, 1], color=halo, edgecolor=halo,
+            linewidth=edge_width + 2 * halo_width, zorder=zorder - 0.05, **shape,
+        )
     ax.quiver(
-        t[:, 0],
-        t[:, 1],
-        v[:, 0],
-        v[:, 1],
-        color=cols,
-        angles="xy",
-        scale_units="xy",
-        scale=1.0,
-        units="xy",
-        width=width,
-        headwidth=3.2,
-        headlength=3.6,
-        headaxislength=3.2,
-        pivot="tail",
-        edgecolor=edge,
-        linewidth=edge_width,
-        zorder=zorder,
+        t[:, 0], t[:, 1], v[:, 0], v[:, 1], color=cols, edgecolor=edge, linewidth=edge_width,
+        zorder=zorder, **shape,
     )
 
 
@@ -259,7 +392,12 @@ def robot_bases(box: Box, n: int) -> list[FloatArray]:
 
 
 def draw_scene(
-    fig: Figure, scene: Scene, options: RenderOptions, box: Box | None = None, caption_rows: int | None = None
+    fig: Figure,
+    scene: Scene,
+    options: RenderOptions,
+    box: Box | None = None,
+    caption_rows: int | None = None,
+    norm: LoadNorm | None = None,
 ) -> Axes:
     """Draw ``scene`` on ``fig`` (which should be empty) and return the main axes.
 
@@ -271,11 +409,14 @@ def draw_scene(
             axes keep equal scales, so the region grows in one direction to fill the picture.
         caption_rows: room for this many caption lines at least (animations keep it fixed so that
             the view does not move between frames).
+        norm: the load scale (default: :func:`load_norm` of the scene; animations share one).
     """
     st = options.style
     s = scene.structure
+    norm = norm if norm is not None else load_norm([scene], options)
     lines = caption_lines(scene.caption, options) if options.caption else []
-    ax, cax = layout(fig, options, max(len(lines), caption_rows or 0))
+    label = colorbar_label_lines(norm.label, options)
+    ax, cax = layout(fig, options, max(len(lines), caption_rows or 0), len(label))
     box = fit_box(box if box is not None else view_box([scene], options), ax, options)
     x0, x1, y0, y1 = box
     ax.set_xlim(x0, x1)
@@ -299,9 +440,8 @@ def draw_scene(
                            linewidths=0.6, zorder=1)
         )
 
-    loads = block_loads(scene)
     if s.n_blocks:
-        colours = st.load_colours(loads)
+        colours = st.load_colours(norm.values(scene))
         cells = [b.cells for b in s.blocks]
         per_cell = np.repeat(colours, [len(c) for c in cells], axis=0)
         tris = lattice.cell_vertices(np.concatenate(cells))
@@ -348,22 +488,23 @@ def draw_scene(
                 )
             )
 
-    if robots:
+    if robots:  # a dark edge in a light halo, so the dot reads on a block as yellow as robot 0
         for n, b in enumerate(s.holds):
             if b >= 0:
-                ax.add_patch(
-                    Circle(
-                        tuple(s.block(b).centroid),
-                        st.dot_radius,
-                        facecolor=st.robot(n),
-                        edgecolor=st.edge,
-                        linewidth=0.8,
-                        zorder=7,
+                centre = tuple(s.block(b).centroid)
+                if st.halo_width > 0:
+                    ax.add_patch(
+                        Circle(centre, st.dot_radius, facecolor=st.halo, edgecolor=st.halo,
+                               linewidth=1.2 + 2 * st.halo_width, zorder=6.9)
                     )
+                ax.add_patch(
+                    Circle(centre, st.dot_radius, facecolor=st.robot(n), edgecolor=st.edge, linewidth=1.2,
+                           zorder=7)
                 )
 
     if options.forces:
-        _draw_forces(ax, scene, options)
+        px_per_side = ax.get_position().width * options.size[0] / max(x1 - x0, 1e-9)
+        _draw_forces(ax, scene, options, px_per_side)
 
     if options.failures and not scene.stable:
         for m in failure_markers(scene):
@@ -394,13 +535,22 @@ def draw_scene(
         sm = ScalarMappable(norm=Normalize(0.0, 1.0), cmap=st.cmap())
         cb = fig.colorbar(sm, cax=cax)
         cb.set_ticks([0.0, 0.5, 1.0])
-        cb.set_ticklabels(["0", "0.5", "≥ 1"])
+        cb.set_ticklabels(["0", "0.5", "≥ 1" if norm.beyond or norm.mode != "auto" else "1"])
         cb.ax.tick_params(labelsize=8)
-        cb.set_label("force / robot limit", fontsize=8)
+        cb.set_label("\n".join(label), fontsize=_CBAR_LABEL_PT, linespacing=1.1)
     return ax
 
 
-def _draw_forces(ax: Axes, scene: Scene, options: RenderOptions) -> None:
+def arrow_shaft(options: RenderOptions, px_per_side: float) -> float:
+    """Shaft width (side lengths) of a force arrow when one side length is ``px_per_side`` pixels:
+    ``Style.arrow_width``, or wider so that it is at least ``Style.arrow_points`` points (at most
+    a quarter side length)."""
+    st = options.style
+    least = st.arrow_points * options.dpi / 72.0 / max(px_per_side, 1e-9)
+    return max(st.arrow_width, min(least, _MAX_SHAFT))
+
+
+def _draw_forces(ax: Axes, scene: Scene, options: RenderOptions, px_per_side: float) -> None:
     arrows = force_arrows(scene)
     if arrows is None:
         return
@@ -410,12 +560,17 @@ def _draw_forces(ax: Axes, scene: Scene, options: RenderOptions) -> None:
     if largest <= 0:
         return
     k = options.arrow_length / largest
-    w = st.arrow_width
+    w = arrow_shaft(options, px_per_side)
+    halo, ring = st.halo, st.halo_width
     blk = arrows.contact_block.tolist()
-    _quiver(ax, arrows.contact_tail, arrows.contact_normal * k, [st.force(b) for b in blk], w, st.edge, 8)
-    _quiver(ax, arrows.contact_tail, arrows.contact_friction * k, [st.force(b) for b in blk], w, st.edge, 8)
-    n = len(arrows.weight)
-    _quiver(ax, arrows.weight_tail, arrows.weight * k, [st.force(b) for b in range(n)], w, st.edge, 8)
+    contact = [st.force(b) for b in blk]
+    weight = [st.force(b) for b in range(len(arrows.weight))]
+    for tails, vecs, cols in (
+        (arrows.contact_tail, arrows.contact_normal, contact),
+        (arrows.contact_tail, arrows.contact_friction, contact),
+        (arrows.weight_tail, arrows.weight, weight),
+    ):
+        _quiver(ax, tails, vecs * k, cols, w, st.edge, 8, halo=halo, halo_width=ring)
     rob = arrows.robot.tolist()
     _quiver(
         ax,
@@ -426,6 +581,8 @@ def _draw_forces(ax: Axes, scene: Scene, options: RenderOptions) -> None:
         st.edge,
         8.5,
         edge_width=1.2,
+        halo=halo,
+        halo_width=ring,
     )
     if torque_mag > 0:
         off = np.array([0.5, 0.0])
@@ -434,4 +591,4 @@ def _draw_forces(ax: Axes, scene: Scene, options: RenderOptions) -> None:
                 continue
             tails = np.array([tail + off, tail - off])
             vecs = np.array([[0.0, m], [0.0, -m]]) * k  # counter-clockwise: up on the right
-            _quiver(ax, tails, vecs, st.robot(r), 1.8 * w, st.edge, 8.5, edge_width=1.2)
+            _quiver(ax, tails, vecs, st.robot(r), 1.8 * w, st.edge, 8.5, 1.2, halo, ring)

@@ -4,7 +4,8 @@ A :class:`Scene` is a structure with its equilibrium LP result (solved once), th
 points when it does not stand, and the intended placements to outline.  The functions below turn it
 into the quantities the thesis draws (facts §9, thesis §2.2.9):
 
-* :func:`block_loads` — each block's load relative to the smallest robot force limit (the fill colour);
+* :func:`block_forces` — each block's load in weight units (the fill colour, scaled when drawn), and
+  :func:`block_loads` — the same relative to the smallest robot force limit (the thesis's scale);
 * :func:`force_arrows` — per interface the resultant normal force and the resultant friction at the
   amplitude-weighted point, each block's weight at its centroid, each robot's force at the centroid of
   the block it holds;
@@ -25,7 +26,7 @@ from drystone.sim import lattice
 from drystone.sim.episode import Action, ActionKind, Placement
 from drystone.sim.physics import FailurePoint, StaticsResult, StaticsSolver, Status
 from drystone.sim.structure import Element, Structure, default_solver
-from drystone.sim.types import FloatArray, IntArray
+from drystone.sim.types import BoolArray, FloatArray, IntArray
 
 _EPS = 1.0e-9
 
@@ -125,24 +126,21 @@ def _interface_normal_sums(result: StaticsResult) -> tuple[IntArray, IntArray, F
     return cf.block[::2], cf.support[::2], cf.normal.reshape(q, 2).sum(axis=1)
 
 
-def block_loads(scene: Scene) -> FloatArray:
-    """``[n_blocks]`` load of every block relative to the smallest robot force limit (facts §9).
+def block_forces(scene: Scene) -> FloatArray:
+    """``[n_blocks]`` load of every block in weight units (a triangle weighs ``density``; facts §9).
 
     A held block: ``max(|Fx|, |Fy|)`` of its robot.  Any other block: the largest of its weight and of
-    the summed normal force of each of its interfaces (those it owns and those it supports).  Divided by
-    ``min(Fx_max, Fy_max)``, so 1 means "as much as a robot can hold"; values above 1 are possible.
+    the summed normal force of each of its interfaces (those it owns and those it supports).
 
     When the structure does not stand, the LP has no forces: a held block whose robot the soft LP names
-    in a ``robot_force`` failure gets ``1 + amount / limit`` (beyond what the robot can hold), every
-    other block its weight.
+    in a ``robot_force`` failure (see :func:`overloaded_blocks`) gets ``limit + amount`` (the force its
+    robot would need: more than it can hold), every other block its weight.
     """
     s = scene.structure
     n = s.n_blocks
-    limit = robot_limit(s)
-    weight = np.array([s.physics.density * b.shape.n_cells for b in s.blocks], dtype=np.float64)
     if n == 0:
         return np.zeros(0)
-    load = weight.copy()
+    load = np.array([s.physics.density * b.shape.n_cells for b in s.blocks], dtype=np.float64)
     if scene.result.stable:
         owner, support, nsum = _interface_normal_sums(scene.result)
         if len(nsum):
@@ -154,12 +152,39 @@ def block_loads(scene: Scene) -> FloatArray:
             if b >= 0:
                 fx, fy = scene.result.robot_force(robot)
                 load[b] = max(abs(fx), abs(fy))
-        return _relative(load, limit)
-    rel = _relative(load, limit)
+        return load
+    limit = robot_limit(s)
     for fp in scene.failure_points:
         if fp.kind == "robot_force" and 0 <= fp.block < n:
-            over = 1.0 + (fp.amount / limit if limit > 0 else np.inf)
-            rel[fp.block] = max(rel[fp.block], over)
+            load[fp.block] = max(load[fp.block], limit + fp.amount)
+    return load
+
+
+def overloaded_blocks(scene: Scene) -> BoolArray:
+    """``[n_blocks]`` whether each block is held by a robot that cannot hold it: the structure does not
+    stand and the soft LP names the block in a ``robot_force`` failure."""
+    s = scene.structure
+    out = np.zeros(s.n_blocks, dtype=bool)
+    if not scene.result.stable:
+        for fp in scene.failure_points:
+            if fp.kind == "robot_force" and 0 <= fp.block < s.n_blocks:
+                out[fp.block] = True
+    return out
+
+
+def block_loads(scene: Scene) -> FloatArray:
+    """``[n_blocks]`` load of every block relative to the smallest robot force limit (facts §9).
+
+    :func:`block_forces` divided by ``min(Fx_max, Fy_max)``, so 1 means "as much as a robot can hold";
+    values above 1 are possible.  A held block whose robot cannot hold it (the structure does not
+    stand; :func:`overloaded_blocks`) gets ``1 + amount / limit``.  (The pictures' colours use this
+    scale with ``RenderOptions(load_scale="robot")``; their default scales by the largest load drawn.)
+    """
+    s = scene.structure
+    limit = robot_limit(s)
+    rel = _relative(block_forces(scene), limit)
+    if limit <= 0:
+        rel[overloaded_blocks(scene)] = np.inf
     return rel
 
 
@@ -325,19 +350,54 @@ def elements_box(elements: Iterable[Element]) -> tuple[float, float, float, floa
     return float(v[:, 0].min()), float(v[:, 0].max()), float(v[:, 1].min()), float(v[:, 1].max())
 
 
-def content_box(scenes: Iterable[Scene], margin: float = 1.0) -> tuple[float, float, float, float]:
-    """Bounding box of every ground, block and intended placement of ``scenes``, plus ``margin``."""
-    boxes = []
-    for sc in scenes:
-        b = elements_box([*sc.structure.elements, *(i.element for i in sc.intents)])
-        if b is not None:
-            boxes.append(b)
-    if not boxes:
+GROUND_CONTEXT = 3.0
+"""Side lengths of ground a cropped view keeps beyond the ground's part nearest the structure."""
+
+
+def _unique_rows(cells: list[IntArray]) -> IntArray:
+    if not cells:
+        return np.zeros((0, 3), dtype=np.int64)
+    return np.unique(np.concatenate(cells).reshape(-1, 3), axis=0)
+
+
+def content_box(
+    scenes: Iterable[Scene], margin: float = 1.0, ground_context: float = GROUND_CONTEXT
+) -> tuple[float, float, float, float]:
+    """Bounding box of the blocks and intended placements of ``scenes`` and of the grounds near them,
+    plus ``margin``.
+
+    Of each ground only the cells within ``ground_context`` side lengths (between cell centroids) of
+    its part nearest to anything else — a block, a placement, another ground — count: a long ground is
+    cut off a few side lengths from the structure (it runs on to the picture's edge) instead of
+    filling the picture, and the other ground across a gap is always shown.  A ground alone counts
+    whole; ``ground_context=inf`` counts every ground whole.
+    """
+    scenes = list(scenes)
+    others = _unique_rows(
+        [e.cells for sc in scenes for e in [*sc.structure.blocks, *(i.element for i in sc.intents)]]
+    )
+    n_grounds = max((sc.structure.n_grounds for sc in scenes), default=0)
+    grounds = [
+        _unique_rows([sc.structure.grounds[g].cells for sc in scenes if g < sc.structure.n_grounds])
+        for g in range(n_grounds)
+    ]
+    kept = [others] if len(others) else []
+    for g, cells in enumerate(grounds):
+        near = [others, *(c for h, c in enumerate(grounds) if h != g)]
+        rest = np.concatenate(near) if near else np.zeros((0, 3), dtype=np.int64)
+        if len(rest) == 0 or not np.isfinite(ground_context):
+            kept.append(cells)
+            continue
+        a, b = lattice.cell_centroids(cells), lattice.cell_centroids(rest)
+        d = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1]).min(axis=1)
+        kept.append(cells[d <= d.min() + ground_context])
+    kept = [k for k in kept if len(k)]
+    if not kept:
         return -margin, margin, -margin, margin
-    arr = np.array(boxes)
+    v = lattice.cell_vertices(np.concatenate(kept)).reshape(-1, 2)
     return (
-        float(arr[:, 0].min()) - margin,
-        float(arr[:, 1].max()) + margin,
-        float(arr[:, 2].min()) - margin,
-        float(arr[:, 3].max()) + margin,
+        float(v[:, 0].min()) - margin,
+        float(v[:, 0].max()) + margin,
+        float(v[:, 1].min()) - margin,
+        float(v[:, 1].max()) + margin,
     )

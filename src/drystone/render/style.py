@@ -8,7 +8,8 @@
 * force arrows on block ``i`` (contact resultants and weight): five ``summer`` shades reordered
   ``[0, 2, 4, 1, 3]``, colour ``i mod 5`` (thesis Fig. 12), so that the force on the upper and on the
   lower block of an interface can be told apart (sampled on ``[0, 0.8]``: the thesis's ``[0, 1]`` ends in
-  the yellow of robot 0); robot forces are drawn wider, with a heavier edge;
+  the yellow of robot 0); robot forces are drawn wider, with a heavier edge; every arrow has a thin dark
+  edge inside a white halo, so it reads on dark-blue (little load) and yellow (much load) blocks alike;
 * failure points: thick red arrows (thesis Fig. 13).
 
 A :class:`Style` holds all of it; pass another one to the drawing functions to change the look.
@@ -52,9 +53,13 @@ class Style:
         forces: arrow colours per block, block ``i`` uses ``forces[i % len(forces)]``.
         failure: colour of the failure arrows.
         edge: thin dark edge drawn around dots, outlines and arrows so light colours read on white.
+        halo: light ring drawn around the edge of force arrows so they read on dark fills;
+            ``halo_width`` in points (0: none).
         dot_radius: radius of the dot on a held block.
         intent_width: line width (points) of an intended placement's outline.
-        arrow_width: shaft width of a force arrow; ``failure_width`` of a failure arrow.
+        arrow_width: least shaft width of a force arrow; ``arrow_points`` the least in points (a
+            structure drawn small gets wider shafts, up to a quarter side length); ``failure_width``
+            the shaft width of a failure arrow.
         failure_length: length of a failure arrow (failure amounts are not drawn to scale).
         arm_width: line width (points) of a robot arm.
     """
@@ -70,9 +75,12 @@ class Style:
     forces: tuple[str, ...] = FORCE_COLOURS
     failure: str = "#e00000"
     edge: str = "#202020"
+    halo: str = "white"
+    halo_width: float = 1.0
     dot_radius: float = 0.3
     intent_width: float = 3.0
-    arrow_width: float = 0.05
+    arrow_width: float = 0.07
+    arrow_points: float = 2.0
     failure_width: float = 0.14
     failure_length: float = 0.9
     arm_width: float = 10.0
