@@ -45,6 +45,22 @@ class BuildState:
         return len(s.elements) - 1 if s.n_blocks else self.task.start_ground
 
 
+def next_robot(structure: Structure) -> int:
+    """The robot whose turn it is when robots take turns (the centralized game and the planner's
+    plans): the lowest-numbered robot that holds nothing, else the one holding the oldest block.
+
+    On a sequential trajectory from the empty task (robot 0 first, then alternating) this is exactly
+    the robot to act, so a state of the simultaneous game (``BuildState.robot == -1``) can be planned
+    and labelled as the centralized game would (centralized training of decentralized policies:
+    the robot to act places, every other robot stays).
+    """
+    holds = structure.holds
+    free = [r for r, b in enumerate(holds) if b < 0]
+    if free:
+        return free[0]
+    return min(range(len(holds)), key=lambda r: holds[r])
+
+
 def task_from_options(layout: Layout, options: dict[str, Any] | None, rng: np.random.Generator) -> Task:
     """The task of a reset: ``options["task"]`` if given, else ``layout.make(options["gap"])``, else a
     task sampled with ``rng``.
@@ -104,4 +120,4 @@ def sequential_step(state: BuildState, aset: ActionSet, index: int, mask: np.nda
     return apply(state.structure, action, stands)
 
 
-__all__ = ["BuildState", "decoded_action", "sequential_step", "task_from_options", "to_action"]
+__all__ = ["BuildState", "decoded_action", "next_robot", "sequential_step", "task_from_options", "to_action"]
