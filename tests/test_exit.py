@@ -13,7 +13,7 @@ pytest.importorskip("torch")
 
 from drystone.agents import ExItBatch, ExpertIteration, GridCodec, GridObservation, LearnerConfig  # noqa: E402
 from drystone.agents.codecs import Observations  # noqa: E402
-from drystone.envs import AssemblyEnv, make_config  # noqa: E402
+from drystone.envs import AssemblyEnv, AssemblyParallelEnv, make_config  # noqa: E402
 from drystone.game import BuildState  # noqa: E402
 from drystone.train.config import ConfigError  # noqa: E402
 from drystone.train.environments import Observer  # noqa: E402
@@ -124,16 +124,18 @@ def test_state_key_tells_gaps_and_holds_apart() -> None:
 def test_bad_values_are_one_line_errors() -> None:
     base = get_preset("quick-exit")
     for item, word in [("exit_label_budget=0", "exit_label_budget"), ("exit_label_algo=nope", "exit_label_algo"),
-                       ("training=decentral", "training=central"), ("demos=bc", "demos=none"),
+                       ("demos=bc", "demos=none"),
                        ("exit_rollouts=0", "exit_rollouts"), ("seed=-1", "seed"), ("lr=nan", "lr"),
                        ("lr=inf", "lr")]:
         with pytest.raises(ConfigError, match=word):
             base.with_overrides([item])
 
 
-def test_resume_continues_like_an_uninterrupted_run(tmp_path) -> None:
+@pytest.mark.parametrize("training", ["central", "decentral"])
+def test_resume_continues_like_an_uninterrupted_run(tmp_path, training) -> None:
     cfg = get_preset("quick-exit").with_overrides(["episodes=24", "eval_every=8", "exit_rollouts=4",
-                                                   "exit_updates=10", "checkpoint_every=4", "threads=1"])
+                                                   "exit_updates=10", "checkpoint_every=4", "threads=1",
+                                                   f"training={training}"])
     whole = make_trainer(cfg, tmp_path / "whole", tensorboard=False)
     whole.run()
     whole.close()
@@ -147,6 +149,7 @@ def test_resume_continues_like_an_uninterrupted_run(tmp_path) -> None:
     part.close()
     again = resume_trainer(tmp_path / "part", tensorboard=False)
     assert isinstance(again, ExItTrainer) and again.labels.planned == part.labels.planned
+    assert len(again.learners) == (2 if training == "decentral" else 1)
     again.run()
     again.close()
     for name in ("episodes.csv", "eval.csv"):
@@ -166,6 +169,66 @@ def test_exit_learns_the_quick_task(tmp_path, seed) -> None:
     tr.close()
     greedy = result.last_eval["greedy"]
     assert sum(greedy.values()) / len(greedy) >= 0.8, (seed, greedy)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_decentralized_exit_learns_the_quick_task(tmp_path, seed) -> None:
+    """Two apprentices, one per robot, each acting on its own observation at the same time as the
+    other (the PettingZoo game), reach ≥ 80 % greedy success on both gaps of ``quick`` on every seed."""
+    cfg = get_preset("quick-exit").with_overrides([f"seed={seed}", "threads=1", "training=decentral"])
+    tr = make_trainer(cfg, tmp_path, tensorboard=False)
+    assert isinstance(tr.env, AssemblyParallelEnv) and len(tr.learners) == 2
+    result = tr.run()
+    tr.close()
+    greedy = result.last_eval["greedy"]
+    assert sum(greedy.values()) / len(greedy) >= 0.8, (seed, greedy)
+
+
+def test_decentralized_labels_give_the_move_to_the_robot_whose_turn_it_is(tmp_path) -> None:
+    """In the simultaneous game the robot to act (next_robot) is taught the plan's move and every
+    other robot *stay*; both robots' datasets hold the same states with the same value."""
+    cfg = get_preset("quick-exit").with_overrides(["training=decentral", "episodes=4", "exit_rollouts=4",
+                                                   "exit_updates=1", "eval_every=0", "threads=1"])
+    tr = make_trainer(cfg, tmp_path, tensorboard=False)
+    assert isinstance(tr, ExItTrainer)
+    tr.run()
+    tr.close()
+    env = tr.env
+    assert isinstance(env, AssemblyParallelEnv)
+    stay = env.action_set.stay_index
+    d0, d1 = tr.datasets
+    assert len(d0) == len(d1) > 0 and d0.keys == d1.keys
+    assert np.array_equal(d0.value[: len(d0)], d1.value[: len(d1)])
+    checked = 0
+    n = env.action_set.n
+    for i, key in enumerate(d0.keys):
+        robot = key[4]  # state_key: (grounds, start, blocks, holds, robot, last)
+        label = tr.labels.cache[key]
+        if label.action is None:
+            assert d0.target[i] == d1.target[i] == -1
+            continue
+        for r, data in enumerate((d0, d1)):
+            legal = np.flatnonzero(np.unpackbits(data.obs[i][1], count=n))
+            taught = int(legal[data.target[i]])
+            assert taught == (label.action if r == robot else stay), (i, r, robot)
+        checked += 1
+    assert checked > 0
+
+
+def test_next_robot_follows_the_turns_of_a_plan() -> None:
+    from drystone.game import apply, next_robot
+    from drystone.plan import plan
+    from drystone.sim.episode import Action
+
+    cfg = make_config("exp5.3")
+    task = cfg.layout.make(6)
+    found = plan(task.structure, cfg.block_shapes, "last", task.start_ground, 30.0, 0).plan
+    assert found is not None and len(found.moves) >= 4
+    s = task.structure
+    for step, move in enumerate(found.moves):
+        assert next_robot(s) == step % 2 == move.robot
+        s = apply(s, Action.place(move.robot, cfg.block_shapes[move.shape], move.offset), lambda _: True).structure
 
 
 def test_observer_is_shared_with_the_other_learners() -> None:

@@ -35,6 +35,8 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     ("exp5.3-sac-cpu", (0, 1, 2), ("total_steps=1500", "eval_every=0", "demos=bc", "critic_warmup=500",
                                    "bc_weight=1", "bc_decay=1000", "target_entropy=0.5"), "demos-bc-warm"),
     ("exp5.2-exit", (0,), (), ""),
+    # the thesis's failed experiment: decentralized robots, here trained on the planner's joint plans
+    ("exp5.2-exit-decentral", (0, 1, 2), (), ""),
     ("exp5.1-exit", (1, 2), (), ""),
     ("exp5.2-exit", (1, 2), (), ""),
 ]

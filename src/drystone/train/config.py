@@ -41,7 +41,8 @@ class TrainConfig:
         encoder: observation: a registered grid encoder (``"od"``, ``"oi"`` or one added with
             :func:`drystone.encoders.register_encoder`; CNN agents) or ``"graph"`` (GNN agent).
         algo: ``"sac"`` (thesis Alg. 8), ``"a2c"`` (Alg. 6) or ``"exit"`` (expert iteration with the
-            planner, :mod:`drystone.train.exit`; centralized).
+            planner, :mod:`drystone.train.exit`; centralized, or one apprentice per robot trained on
+            the planner's joint plans with ``training="decentral"``).
         training: ``"central"`` (one supervisor, the Gymnasium env) or ``"decentral"`` (independent
             agents with their own networks and buffers, the PettingZoo env; thesis Fig. 18b).
         reward_sharing: decentralized reward: ``"shared"`` (every agent gets the aggregate) or
@@ -165,8 +166,6 @@ class TrainConfig:
         if self.encoder == "graph" and self.algo == "a2c":
             raise ConfigError("the graph encoder works with algo=sac or algo=exit only")
         if self.algo == "exit":
-            if self.training != "central":
-                raise ConfigError("algo=exit trains a centralized policy: set training=central")
             if self.demos != "none":
                 raise ConfigError("algo=exit labels its own states with the planner: set demos=none")
             for name in ("exit_rollouts", "exit_dataset"):

@@ -20,6 +20,14 @@ The loop (Anthony et al. 2017; DAgger, Ross et al. 2011, with the exact-model pl
    (:mod:`drystone.agents.exit`: cross-entropy to the planner's action + ``exit_value_coef`` · binary
    cross-entropy of the value) on mini-batches of ``learner.batch_size`` drawn uniformly from it.
 
+**Decentralized** (``training=decentral``, the PettingZoo game; centralized training, decentralized
+execution): one apprentice per robot, each acting on its own observation (the shared grid, its own
+mask) at the same time as the others.  The planner labels a round's state as the centralized game
+would — the robot whose turn it is (:func:`drystone.game.next_robot`: one holding nothing, else the
+one holding the oldest block) makes the plan's first move and every other robot's target is *stay* —
+so each robot learns from the planner's joint plans when to act and what to place.  Every robot has
+its own dataset (the same states, its own observation and target) and its own networks.
+
 ``episodes`` counts the apprentice's rollouts (so ``episodes / exit_rollouts`` iterations); evaluations
 (greedy and stochastic, every gap, :func:`drystone.train.evaluation.evaluate_policy`) run every
 ``eval_every`` episodes, on an environment of their own.  The checkpoint holds the networks, the
@@ -46,7 +54,8 @@ from drystone.agents.codecs import GraphArrays, GraphCodec, GridCodec, GridObser
 from drystone.agents.common import Learner
 from drystone.agents.exit import ExItBatch, ExpertIteration
 from drystone.envs.central import AssemblyEnv
-from drystone.game import BuildState, apply
+from drystone.envs.parallel import AssemblyParallelEnv
+from drystone.game import BuildState, apply, next_robot
 from drystone.plan.planner import move_action, plan
 from drystone.sim.atomic import write_atomic
 from drystone.sim.episode import Action
@@ -107,14 +116,15 @@ class PlannerLabels:
     """Labels states with the planner (step 2 of the module docstring), cached by :func:`state_key`.
 
     Args:
-        env: the centralized environment whose states are labelled (its action set, block types,
-            support mode and step limit).
+        env: the environment whose states are labelled (its action set, block types, support mode,
+            step limit and solver): centralized, or the decentralized game (per-robot action set:
+            a label is the acting robot's action; the states given must name the robot to act).
         budget: planner seconds per planned state.
         algorithm: the planner's search (:data:`drystone.plan.registry.SEARCHES`).
         seed: the planner's seed.
     """
 
-    def __init__(self, env: AssemblyEnv, budget: float, algorithm: str, seed: int) -> None:
+    def __init__(self, env: AssemblyEnv | AssemblyParallelEnv, budget: float, algorithm: str, seed: int) -> None:
         self.env = env
         self.budget = budget
         self.algorithm = algorithm
@@ -273,12 +283,13 @@ class ExItTrainer(RunBase):
 
     def __init__(self, cfg: TrainConfig, out_dir: Path | str, tensorboard: bool = True,
                  resume: dict[str, Any] | None = None, overwrite: bool = False) -> None:
-        if cfg.algo != "exit" or cfg.training != "central":
-            raise ConfigError("ExItTrainer runs algo=exit with training=central")
+        if cfg.algo != "exit":
+            raise ConfigError("ExItTrainer runs algo=exit")
         existing, (_, episode_seed, act_seed, batch_seed, eval_seed) = self._start(cfg, out_dir, resume, overwrite)
         env = make_env(cfg)
-        assert isinstance(env, AssemblyEnv)
         self.env = env
+        self.decentral = isinstance(env, AssemblyParallelEnv)
+        self.n_agents = len(env.possible_agents) if isinstance(env, AssemblyParallelEnv) else 1
         self.eval_env = make_env(cfg)
         self.observer = Observer.for_env(self.env, cfg.encoder)
         self.gaps = eval_gaps(self.env)
@@ -290,13 +301,15 @@ class ExItTrainer(RunBase):
             if not self.train_gaps:
                 raise ConfigError(f"train_gaps={cfg.train_gaps[0]},{cfg.train_gaps[1]} is outside the layout's "
                                   f"gaps {self.gaps[0]}..{self.gaps[-1]}")
-        learner = build_learner("exit", self.observer.codec, cfg.net, cfg.learner)
-        assert isinstance(learner, ExpertIteration)
-        learner.value_coef = cfg.exit_value_coef
-        self.learner = learner.to(cfg.torch_device())
-        self._act = learner_act(self.observer, [self.learner])
+        self.apprentices: list[ExpertIteration] = []
+        for _ in range(self.n_agents):  # one per robot when decentralized
+            learner = build_learner("exit", self.observer.codec, cfg.net, cfg.learner)
+            assert isinstance(learner, ExpertIteration)
+            learner.value_coef = cfg.exit_value_coef
+            self.apprentices.append(learner.to(cfg.torch_device()))
+        self._act = learner_act(self.observer, self.apprentices)
         self.labels = PlannerLabels(self.env, cfg.exit_label_budget, cfg.exit_label_algo, cfg.seed)
-        self.data = LabelledStates(self.observer.codec, cfg.exit_dataset)
+        self.datasets = [LabelledStates(self.observer.codec, cfg.exit_dataset) for _ in range(self.n_agents)]
         self.rng = np.random.default_rng(episode_seed)
         self.batch_rng = np.random.default_rng(batch_seed)
         self.act_gen = torch.Generator().manual_seed(act_seed)
@@ -324,8 +337,28 @@ class ExItTrainer(RunBase):
     # ------------------------------------------------------------------ properties
     @property
     def learners(self) -> list[Learner]:
-        """The apprentice (one learner)."""
-        return [self.learner]
+        """The apprentices (one learner; one per robot when decentralized)."""
+        return list(self.apprentices)
+
+    @property
+    def learner(self) -> ExpertIteration:
+        """The (first) apprentice."""
+        return self.apprentices[0]
+
+    @property
+    def data(self) -> LabelledStates:
+        """The (first robot's) dataset; every robot's holds the same states."""
+        return self.datasets[0]
+
+    def _env_rng(self) -> np.random.Generator:
+        env = self.env
+        return env._rng if isinstance(env, AssemblyParallelEnv) else env.np_random
+
+    def _set_env_rng(self, gen: np.random.Generator) -> None:
+        if isinstance(self.env, AssemblyParallelEnv):
+            self.env._rng = gen
+        else:
+            self.env.np_random = gen
 
     def request_stop(self) -> None:
         """End the run at the next state boundary (a rollout, a planned state, a gradient step), with a
@@ -360,15 +393,28 @@ class ExItTrainer(RunBase):
         if self._callback is not None:
             self._callback(self)
 
-    def _add(self, state: BuildState) -> None:
-        """Label ``state`` and add it to the dataset (the labels of the plan's states too)."""
-        key = state_key(state, self.env.config.mode)
-        if key in self.data:
+    def _add(self, state: BuildState, seen: list[dict[str, np.ndarray]]) -> None:
+        """Label ``state`` and add it to the dataset(s) (the labels of the plan's states too).
+
+        Args:
+            seen: the environment observation dict of each apprentice in ``state`` (one; one per robot
+                when decentralized).
+        """
+        turn = state
+        if self.decentral:  # the round's state as the centralized game sees it: the robot to act
+            turn = BuildState(state.structure, state.task, next_robot(state.structure), state.steps)
+        key = state_key(turn, self.env.config.mode)
+        if key in self.datasets[0]:
             return
-        label = self.labels.label(state)
-        obs = self.observer.observe(self.env.observe(state), state)
-        target = -1 if label.action is None else target_position(obs, label.action)
-        self.data.add(key, obs, target, label.value)
+        label = self.labels.label(turn)
+        stay = self.env.action_set.stay_index if self.decentral else -1
+        for i, data in enumerate(self.datasets):
+            obs = self.observer.observe(seen[i], state, robot=i if self.decentral else None)
+            if label.action is None:
+                target = -1
+            else:
+                target = target_position(obs, label.action if (not self.decentral or i == turn.robot) else stay)
+            data.add(key, obs, target, label.value)
 
     def _iterate(self) -> bool:
         """One iteration; False when a stop interrupted it (its work so far is kept)."""
@@ -385,7 +431,8 @@ class ExItTrainer(RunBase):
                     if self._stop:
                         return False
                     task = make_gap(self.env.config.layout, g)
-                    self._add(BuildState(task.structure, task, 0, 0))
+                    st = BuildState(task.structure, task, -1 if self.decentral else 0, 0)
+                    self._add(st, self._observe(st))
                     self._tick("label")
             finally:
                 self.labels.budget = budget
@@ -395,7 +442,7 @@ class ExItTrainer(RunBase):
             if done is None:
                 return False
             count += done
-        visited: list[BuildState] = []
+        visited: list[tuple[BuildState, list[dict[str, np.ndarray]]]] = []
         n = min(cfg.exit_rollouts, cfg.episodes - self.episode)
         t_roll = time.perf_counter()
         for _ in range(n):
@@ -404,10 +451,10 @@ class ExItTrainer(RunBase):
             visited += self._rollout()
             self._tick("rollout")
         t_label = time.perf_counter()
-        for st in visited:
+        for st, seen in visited:
             if self._stop:
                 return False
-            self._add(st)
+            self._add(st, seen)
             self._tick("label")
         t_fit = time.perf_counter()
         done = self._fit(sums)
@@ -440,35 +487,64 @@ class ExItTrainer(RunBase):
             if self._stop:
                 return None
             idx = self.batch_rng.integers(0, len(self.data), size=min(cfg.learner.batch_size, len(self.data)))
-            batch = self.data.batch(idx).to(cfg.torch_device())
-            try:
-                metrics = self.learner.update(batch)
-            except FloatingPointError as exc:
-                raise ConfigError(str(exc)) from exc
+            for learner, data in zip(self.apprentices, self.datasets, strict=True):  # the same states for all
+                batch = data.batch(idx).to(cfg.torch_device())
+                try:
+                    metrics = learner.update(batch)
+                except FloatingPointError as exc:
+                    raise ConfigError(str(exc)) from exc
+                for k, v in metrics.items():
+                    if np.isfinite(v):
+                        sums[k] = sums.get(k, 0.0) + v / self.n_agents
             self.updates += 1
             count += 1
-            for k, v in metrics.items():
-                if np.isfinite(v):
-                    sums[k] = sums.get(k, 0.0) + v
         return count
 
-    def _rollout(self) -> list[BuildState]:
-        """One episode of the sampled apprentice; the states it acted in."""
+    def _observe(self, state: BuildState) -> list[dict[str, np.ndarray]]:
+        """The environment observation dict(s) of ``state`` (an empty task: the decentralized env is
+        reset on it, which draws nothing from its generator)."""
+        if isinstance(self.env, AssemblyParallelEnv):
+            obs, _ = self.env.reset(options={"task": state.task})
+            return [obs[a] for a in self.env.possible_agents]
+        return [self.env.observe(state)]
+
+    def _rollout(self) -> list[tuple[BuildState, list[dict[str, np.ndarray]]]]:
+        """One episode of the sampled apprentice(s); the states they acted in, with what each saw."""
         env = self.env
         gap = int(self.rng.choice(self.train_gaps))
-        obs, info = env.reset(seed=int(self.rng.integers(2**31 - 1)), options={"gap": gap})
-        states: list[BuildState] = []
+        seed = int(self.rng.integers(2**31 - 1))
+        states: list[tuple[BuildState, list[dict[str, np.ndarray]]]] = []
         ret = 0.0
-        while True:
-            assert env.state is not None
-            states.append(env.state)
-            o = self.observer.observe(obs, env.state)
-            q = self._act(0, o, "explore", self.act_gen)
-            obs, r, term, trunc, info = env.step(self.observer.env_action(o, q))
-            ret += float(r)
-            self.env_steps += 1
-            if term or trunc:
-                break
+        if isinstance(env, AssemblyParallelEnv):
+            agents = list(env.possible_agents)
+            obs_d, infos = env.reset(seed=seed, options={"gap": gap})
+            while True:
+                assert env.state is not None
+                st = env.state
+                seen = [obs_d[a] for a in agents]
+                states.append((st, seen))
+                os_ = [self.observer.observe(seen[i], st, robot=i) for i in range(len(agents))]
+                qs = [self._act(i, os_[i], "explore", self.act_gen) for i in range(len(agents))]
+                obs_d, rewards, terms, truncs, infos = env.step(
+                    {a: self.observer.env_action(os_[i], qs[i]) for i, a in enumerate(agents)})
+                ret += float(np.mean([rewards[a] for a in agents]))
+                self.env_steps += 1
+                if any(terms.values()) or any(truncs.values()):
+                    break
+            info = dict(infos[agents[0]])
+            info["event"] = "+".join(str(infos[a]["event"]) for a in agents)
+        else:
+            obs, info = env.reset(seed=seed, options={"gap": gap})
+            while True:
+                assert env.state is not None
+                states.append((env.state, [obs]))
+                o = self.observer.observe(obs, env.state)
+                q = self._act(0, o, "explore", self.act_gen)
+                obs, r, term, trunc, info = env.step(self.observer.env_action(o, q))
+                ret += float(r)
+                self.env_steps += 1
+                if term or trunc:
+                    break
         self.episode += 1
         self.ema[gap] = (1.0 - EMA_DECAY) * self.ema[gap] + EMA_DECAY * float(info["success"])
         row = {"episode": self.episode, "env_steps": self.env_steps, "updates": self.updates, "gap": gap,
@@ -510,9 +586,12 @@ class ExItTrainer(RunBase):
                          "last_eval_episode": self.last_eval_episode, "wall_s": self.wall_s},
             "rng": {"python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state(),
                     "episodes": self.rng.bit_generator.state, "batch": self.batch_rng.bit_generator.state,
-                    "act": self.act_gen.get_state(), "env": self.env.np_random.bit_generator.state},
-            "agents": [{"learner": self.learner.state_dict(), "updates": self.updates}],
-            "exit": {"labels": self.labels.state_dict(), "data": self.data.state_dict()},
+                    "act": self.act_gen.get_state(), "env": self._env_rng().bit_generator.state},
+            "agents": [{"learner": a.state_dict(), "updates": self.updates} for a in self.apprentices],
+            "exit": {"labels": self.labels.state_dict(),
+                     # one dataset (centralized, the first format) or one per robot
+                     "data": ([d.state_dict() for d in self.datasets] if self.decentral
+                              else self.datasets[0].state_dict())},
             "last_eval": self.last_eval,
             "ema": dict(self.ema),
             "records": self.recorder.offsets(),
@@ -532,14 +611,20 @@ class ExItTrainer(RunBase):
         self.act_gen.set_state(rng["act"])
         gen = np.random.default_rng()
         gen.bit_generator.state = rng["env"]
-        self.env.np_random = gen
+        self._set_env_rng(gen)
+        if len(payload["agents"]) != self.n_agents:
+            raise ConfigError(f"the checkpoint has {len(payload['agents'])} apprentices, the configuration "
+                              f"{self.n_agents}")
         try:
-            self.learner.load_state_dict(payload["agents"][0]["learner"])
+            for learner, st in zip(self.apprentices, payload["agents"], strict=True):
+                learner.load_state_dict(st["learner"])
         except (RuntimeError, KeyError, ValueError) as exc:
             first = str(exc).splitlines()[0]
             raise ConfigError(f"the checkpoint's networks do not match the configuration: {first}") from exc
         self.labels.load_state_dict(payload["exit"]["labels"])
-        self.data.load_state_dict(payload["exit"]["data"])
+        saved = payload["exit"]["data"]
+        for data, st in zip(self.datasets, saved if isinstance(saved, list) else [saved], strict=True):
+            data.load_state_dict(st)
         self.last_eval = payload.get("last_eval", {})
         self.ema = {int(g): float(v) for g, v in payload.get("ema", self.ema).items()}
         self.recorder.truncate(payload["records"])

@@ -285,4 +285,13 @@ def exp52_exit() -> TrainConfig:
     return _exit(exp52_central_cpu(), 192)
 
 
+@_preset("exp5.2-exit-decentral")
+def exp52_exit_decentral() -> TrainConfig:
+    """Exp 5.2 decentralized (the PettingZoo game: two robots act at the same time, each on its own
+    observation and mask) with expert iteration: one -cpu actor per robot, trained on the planner's
+    joint plans (the robot whose turn it is places, the other stays; centralized training,
+    decentralized execution); 192 episodes (12 iterations)."""
+    return _exit(exp52_decentral_cpu(), 192)
+
+
 __all__ = ["PRESETS", "describe", "get_preset"]

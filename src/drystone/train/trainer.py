@@ -27,6 +27,7 @@ replay buffers are sized by :mod:`drystone.train.buffers` and planner demonstrat
 from __future__ import annotations
 
 import json
+import math
 import random
 import time
 from collections.abc import Callable
@@ -385,6 +386,7 @@ class Trainer(RunBase):
                                                  cfg.learner.batch_size, self.bc_rng, weight,
                                                  cfg.learner.max_grad_norm)
                     metrics["bc_weight"] = weight
+                    metrics["_bc_count"] = 1.0  # the cloning term's own count (not every update has one)
                 ag.updates += 1
                 bad = [k for k, v in metrics.items() if not np.isfinite(v)]
                 if bad:
@@ -399,6 +401,12 @@ class Trainer(RunBase):
 
     def _record_updates(self, i: int, ag: _Agent) -> None:
         means = {k: v / ag.count for k, v in ag.sums.items()}
+        if self.demos and self.cfg.bc_weight > 0:  # the cloning term's columns exist from the first row
+            # on (the critics' warm-up rows come first and have no cloning term)
+            n_bc = ag.sums.get("_bc_count", 0.0)
+            means.pop("_bc_count", None)
+            for k in ("bc_loss", "bc_weight"):
+                means[k] = ag.sums[k] / n_bc if n_bc else (math.nan if k == "bc_loss" else 0.0)
         row = {"updates": ag.updates, "env_steps": self.env_steps, "episode": self.episode, "agent": i, **means}
         self.recorder.row("train.csv", row)
         self.recorder.scalars("train" if len(self.agents) == 1 else f"train/robot_{i}", means, self.env_steps)
