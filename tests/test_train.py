@@ -379,6 +379,25 @@ def test_critic_warmup_keeps_the_cloned_actor_while_the_critics_learn(tmp_path):
         get_preset("quick-a2c").with_overrides(["critic_warmup=10"])
 
 
+def test_the_cloning_columns_are_in_train_csv_from_the_warm_up_on(tmp_path):
+    """The critics' warm-up rows (no cloning term) come before the rows with one: the log keeps one
+    header (bc_loss empty/NaN while warming up, then the term's own mean), where it used to crash."""
+    cfg = get_preset("quick-sac").with_overrides(["demos=bc", "bc_updates=5", "critic_warmup=10", "bc_weight=1",
+                                                  "total_steps=60", "eval_every=0", "channels=4", "batch_size=8",
+                                                  "learning_starts=8", "log_every=5"])
+    tr = Trainer(cfg, tmp_path, tensorboard=False)
+    tr.run()
+    tr.close()
+    rows = read_csv(tmp_path / "train.csv")
+    assert int(rows[-1]["updates"]) > 20
+    warm = [r for r in rows if int(r["updates"]) <= 10]
+    later = [r for r in rows if int(r["updates"]) > 15]
+    assert warm and later
+    assert all(r["bc_loss"] in ("", "nan") for r in warm)
+    assert all(float(r["bc_loss"]) > 0 and 0 < float(r["bc_weight"]) <= 1 for r in later)
+    assert "_bc_count" not in rows[0]
+
+
 def test_a_run_leaves_subnormal_floats_alone(tmp_path):
     """Training flushes denormals for speed, and restores the processor's default when it returns
     (other code in the process — e.g. hypothesis's float strategies — needs subnormals)."""
