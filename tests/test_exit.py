@@ -252,3 +252,27 @@ def test_a_run_trained_on_some_gaps_is_evaluated_on_all(tmp_path, capsys) -> Non
     assert '"success_rate": {"2":' in capsys.readouterr().out
     with pytest.raises(ConfigError, match="train_gaps"):
         make_trainer(cfg.with_overrides(["train_gaps=5,6"]), tmp_path / "other", tensorboard=False)
+
+
+def test_an_exit_checkpoint_guides_the_planner(tmp_path, capsys) -> None:
+    """An apprentice is the planner's prior and leaf value (its value head is a probability already)."""
+    from drystone.cli import main
+    from drystone.plan.search import Expander
+    from drystone.train.guide import load_guide
+
+    cfg = get_preset("quick-exit").with_overrides(["episodes=8", "exit_rollouts=4", "exit_updates=20",
+                                                   "eval_every=0", "threads=1"])
+    tr = make_trainer(cfg, tmp_path / "run", tensorboard=False)
+    tr.run()
+    tr.close()
+    guide = load_guide(tmp_path / "run" / "checkpoint.pt", gap=2)
+    task = guide.task
+    kids = Expander(guide.policy.env.config.block_shapes, "last", start_ground=task.start_ground).children(
+        task.structure, 0, 6)
+    w = guide.prior(task.structure, kids)
+    assert len(w) == len(kids) and sum(w) / len(w) == pytest.approx(1.0)
+    v = guide.value(task.structure, 0)
+    assert 0.0 <= v <= 1.0
+    assert guide.greedy_action(task.structure, 0) is not None
+    assert main(["plan", "--gap", "2", "--setup", "quick", "--guide", str(tmp_path / "run"), "--guide-value",
+                 "-o", str(tmp_path / "p.json")]) == 0, capsys.readouterr().err

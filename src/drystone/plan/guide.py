@@ -98,7 +98,11 @@ class PolicyGuide:
         obs = p.observer.observe(raw, state)
         batch = p.observer.codec.collate([obs])
         learner = p.learners[0]
-        with torch.no_grad(), evaluating(learner):
+        # SAC and A2C learners are modules; expert iteration's is not (its actor and value are)
+        modules = [learner] if isinstance(learner, torch.nn.Module) else [
+            m for m in (getattr(learner, "actor", None), getattr(learner, "value", None))
+            if isinstance(m, torch.nn.Module)]
+        with torch.no_grad(), evaluating(*modules):
             batch = batch.to(module_device(learner.actor))
             logits = learner.actor(batch)[0].float().cpu()
             valid = batch.mask[0].cpu()
@@ -107,6 +111,8 @@ class PolicyGuide:
             if hasattr(learner, "critics"):
                 q = torch.minimum(*(c(batch)[0].float().cpu() for c in learner.critics))
                 v = float((probs * torch.where(valid, q, torch.zeros_like(q))).sum())
+            elif hasattr(learner, "state_value"):  # expert iteration: already a probability of success
+                v = self.v_low + (self.v_high - self.v_low) * float(learner.state_value(batch).reshape(-1)[0])
             else:
                 v = float(learner.value(batch).reshape(-1)[0])
         n = int(valid.sum())

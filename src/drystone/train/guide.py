@@ -27,7 +27,7 @@ def load_guide(checkpoint: Path | str, gap: int | None = None, task: Task | None
     the task of gap ``gap`` of the checkpoint's own layout).
 
     Args:
-        checkpoint: a ``checkpoint.pt`` written by :class:`~drystone.train.trainer.Trainer`.
+        checkpoint: a ``checkpoint.pt`` written by a training run, or the run's directory.
         gap: the gap in side lengths, when no ``task`` is given.
         task: the task being planned (its start ground and gap enter the observation).
         floor, temperature: as :class:`~drystone.plan.guide.PolicyGuide`.
@@ -36,9 +36,10 @@ def load_guide(checkpoint: Path | str, gap: int | None = None, task: Task | None
         FileNotFoundError, drystone.train.config.ConfigError: as :func:`drystone.train.load_policy`.
         ValueError: neither ``gap`` nor ``task``, a layout without gaps, or a decentralized run.
     """
-    from drystone.train.checkpoints import load_policy
+    from drystone.train.checkpoints import CHECKPOINT_NAME, load_policy
 
-    policy = load_policy(checkpoint)
+    path = Path(checkpoint)
+    policy = load_policy(path / CHECKPOINT_NAME if path.is_dir() else path)
     if task is None:
         layout = policy.env.config.layout
         if gap is None or gap_range(layout) is None:
