@@ -10,16 +10,17 @@ its command runs, so building the parser (and ``drystone check``) never loads to
 * :mod:`~drystone.commands.render` — ``render``;
 * :mod:`~drystone.commands.plan` — ``plan``;
 * :mod:`~drystone.commands.train` — ``train`` and ``eval``;
-* :mod:`~drystone.commands.sweep` — ``sweep``.
+* :mod:`~drystone.commands.sweep` — ``sweep``;
+* :mod:`~drystone.commands.robustness` — ``robustness``.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from drystone.commands import check, plan, render, sweep, train
+from drystone.commands import check, plan, render, robustness, sweep, train
 
-MODULES = (check, render, plan, train, sweep)
+MODULES = (check, render, plan, train, sweep, robustness)
 """The command modules, in the order their commands appear in ``drystone --help``."""
 
 

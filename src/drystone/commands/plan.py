@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from drystone.commands.outputs import prepare_output
+from drystone.commands.perturb_args import add_perturbation_options, perturbation_from
 from drystone.commands.render_args import add_render_options, render_options_from
 
 PLAN_HELP = """\
@@ -132,6 +133,20 @@ def cmd_plan(args: argparse.Namespace) -> int:
         if problem:
             print(f"drystone plan: {opt} {path}: {problem}", file=sys.stderr)
             return 2
+    try:
+        perturbation = perturbation_from(args)
+    except ValueError as exc:
+        print(f"drystone plan: {exc}", file=sys.stderr)
+        return 2
+    if (perturbation.acts or perturbation.physical) and not args.closed_loop:
+        print("drystone plan: the perturbation options go with --closed-loop (execute the plan and replan)",
+              file=sys.stderr)
+        return 2
+    if args.closed_loop:
+        if args.guide is not None:
+            print("drystone plan: --closed-loop plans with the search, not --guide", file=sys.stderr)
+            return 2
+        return _closed_loop(args, cfg, perturbation, opts)
     hooks: dict[str, Any] = {}
     algorithm = args.algorithm
     if args.guide is not None:
@@ -193,6 +208,50 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _closed_loop(args: argparse.Namespace, cfg: Any, perturbation: Any, opts: Any) -> int:
+    """``--closed-loop``: execute the plan in the environment under the perturbation, replanning from
+    the state reached whenever an action was replaced; write the executed episode."""
+    from drystone.envs.central import AssemblyEnv
+    from drystone.game.perturb import recorded_episode
+    from drystone.game.replay import replay
+    from drystone.plan.closed_loop import closed_loop
+    from drystone.sim.episode_file import write_episode
+    from drystone.tasks.layouts import make_gap
+
+    try:
+        env = AssemblyEnv(cfg.with_(mode=args.mode, layout=perturbation.layout(cfg.layout)))
+    except ValueError as exc:
+        print(f"drystone plan: {exc}", file=sys.stderr)
+        return 2
+    index = 1000 * args.gap
+    r = closed_loop(env, make_gap(env.config.layout, args.gap), perturbation, index, args.budget, args.seed,
+                    args.algorithm)
+    outcome = "success" if r.success else "failure"
+    line = (f"gap {args.gap} ({args.setup}, {args.mode}) closed loop, {perturbation.label()}: {outcome} "
+            f"({r.event}) after {r.length} actions, {r.replaced} replaced, {r.plans} plan(s), {r.lp_solves} LP "
+            f"solves, {r.seconds:.2f} s planning")
+    if not r.steps:
+        print(line, file=sys.stderr)
+        return 1
+    episode = recorded_episode(env.action_set, r.steps, perturbation, index, outcome, "planner (closed loop)")
+    try:
+        out = write_episode(episode, args.output)
+    except OSError as exc:
+        print(f"drystone plan: cannot write {args.output}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    print(f"{line} -> {out}")
+    for extra in (args.gif, args.html):
+        if extra:
+            from drystone.render import save_animation
+
+            try:
+                print(f"animation: {save_animation(replay(episode, strict=False), extra, opts, fps=args.fps)}")
+            except (OSError, ValueError) as exc:
+                print(f"drystone plan: cannot write {extra}: {exc}", file=sys.stderr)
+                return 2
+    return 0 if r.success else 1
+
+
 def add_commands(subparsers: Any) -> None:
     """Register ``plan`` on the ``drystone`` parser's subcommands (an ``argparse`` subparsers object)."""
     p = subparsers.add_parser(
@@ -220,6 +279,12 @@ def add_commands(subparsers: Any) -> None:
                    help="with --guide: the learner's critic evaluates new leaves instead of rollouts")
     p.add_argument("--gif", type=Path, help="also write an animated GIF")
     p.add_argument("--html", type=Path, help="also write a self-contained HTML animation")
+    loop = p.add_argument_group(
+        "closed loop (robustness, docs/robustness.md): execute the plan in the environment under a "
+        "perturbation and replan from the state reached whenever an action was replaced")
+    loop.add_argument("--closed-loop", action="store_true",
+                      help="execute and replan (--budget per planner call); -o gets the executed episode")
+    add_perturbation_options(loop)
     pictures = p.add_argument_group("pictures (--gif, --html; the same options as drystone render)")
     add_render_options(pictures, size=(960, 540), forces=True)
     p.set_defaults(func=cmd_plan)

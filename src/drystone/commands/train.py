@@ -8,10 +8,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import sys
 from pathlib import Path
 from typing import Any
+
+from drystone.commands.perturb_args import add_perturbation_options, perturbation_from
 
 TRAIN_HELP = """\
 Train a learner on an assembly task (thesis §4–5).
@@ -90,6 +93,14 @@ def add_commands(subparsers: Any) -> None:
     ev.add_argument("--ray", action="store_true", help="one Ray task per gap (local Ray unless --address)")
     ev.add_argument("--address", metavar="ADDR", help="with --ray: a Ray cluster's address (e.g. auto)")
     ev.add_argument("--ray-temp", metavar="DIR", help="with --ray: Ray's temporary folder for a local Ray (short)")
+    perturb = ev.add_argument_group(
+        "perturbations (robustness, docs/robustness.md): with any of them the greedy policy also plays "
+        "--episodes episodes per gap")
+    add_perturbation_options(perturb)
+    perturb.add_argument("--record", metavar="DIR",
+                         help="write the failed episodes (centralized runs) to DIR as drystone.episode/1 files "
+                              "whose meta names the perturbation (drystone render draws them)")
+    perturb.add_argument("--record-all", action="store_true", help="with --record: the successes too")
     ev.set_defaults(func=cmd_eval)
 
 
@@ -257,8 +268,42 @@ def cmd_eval(args: argparse.Namespace) -> int:
         return _error("eval", f"--gaps {args.gaps}: the checkpoint's gaps are {policy.gaps[0]}..{policy.gaps[-1]}")
     if (args.address or args.ray_temp) and not args.ray:
         return _error("eval", "--address and --ray-temp go with --ray")
+    try:
+        perturbation = perturbation_from(args)
+    except ValueError as exc:
+        return _error("eval", str(exc))
+    perturbed = perturbation.acts or perturbation.physical
+    if perturbed and args.ray:
+        return _error("eval", "perturbations run without --ray (one process)")
+    if args.record_all and not args.record:
+        return _error("eval", "--record-all goes with --record DIR")
+    greedy_n = args.episodes if perturbed else 1
     results: dict[str, Any]
-    if args.ray:
+    recorded: list[str] = []
+    if perturbed or args.record:
+        from drystone.train.robustness import evaluate_checkpoint
+
+        if args.record:
+            from drystone.commands.outputs import prepare_output
+
+            if (problem := prepare_output(args.record, folder=True)) is not None:
+                return _error("eval", f"--record {args.record}: {problem}")
+        results = {}
+        try:
+            for name, n in (("greedy", greedy_n), ("stochastic", args.episodes)):
+                if n == 0:
+                    continue
+                cell = evaluate_checkpoint(policy, perturbation, gaps, n, name, args.seed,  # type: ignore[arg-type]
+                                           record=("all" if args.record_all else "failures") if args.record else "none",
+                                           record_dir=args.record, agent=Path(path).parent.name or "agent")
+                recorded += cell.recorded
+                from drystone.train.evaluation import GapStats
+
+                results[name] = {g: GapStats(n, v, cell.mean_return.get(g, math.nan), math.nan)
+                                 for g, v in cell.success.items()}
+        except ValueError as exc:
+            return _error("eval", str(exc))
+    elif args.ray:
         from drystone.scale import RayNotInstalled, evaluate_checkpoint
 
         try:
@@ -272,7 +317,11 @@ def cmd_eval(args: argparse.Namespace) -> int:
         results = evaluate_learners(policy.env, policy.observer, policy.learners, gaps,
                                     {"greedy": 1, "stochastic": args.episodes}, args.seed)
     report: dict[str, Any] = {"checkpoint": str(path), "preset": policy.cfg.preset, "episode": policy.episode}
-    for name, n in (("greedy", 1), ("stochastic", args.episodes)):
+    if perturbed:
+        report["perturbation"] = perturbation.to_meta()
+    if args.record:
+        report["recorded"] = recorded
+    for name, n in (("greedy", greedy_n), ("stochastic", args.episodes)):
         if n == 0:
             continue
         stats = results[name]
@@ -286,7 +335,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
         sys.stdout.write(json.dumps(report) + "\n")
         return 0
     out = sys.stdout
-    out.write(f"{path}: preset {policy.cfg.preset}, after {policy.episode} episodes\n")
+    out.write(f"{path}: preset {policy.cfg.preset}, after {policy.episode} episodes"
+              + (f"; perturbed: {perturbation.label()}" if perturbed else "") + "\n")
     policies = [p for p in ("greedy", "stochastic") if p in report]
     out.write("gap   " + "  ".join(f"{p:>10} {'return':>7}" for p in policies) + "\n")
     for g in gaps:
@@ -296,6 +346,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
     for bucket in report[policies[0]]["buckets"] if policies else []:
         cells = [f"{report[p]['buckets'][bucket]:>10.2f} {'':>7}" for p in policies]
         out.write(f"{bucket:<5} " + "  ".join(cells) + "\n")
+    if args.record:
+        out.write(f"recorded {len(recorded)} episode(s) in {args.record}\n")
     return 0
 
 

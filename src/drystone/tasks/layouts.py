@@ -8,13 +8,15 @@ free-air distance ``d*``, facts §6.1).
 
 from __future__ import annotations
 
+import dataclasses
+
 import functools
 import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import Protocol, cast, runtime_checkable
 
 import numpy as np
 
@@ -105,6 +107,27 @@ class ObstacleLayout(Layout, Protocol):
 def gap_range(layout: Layout) -> tuple[int, int] | None:
     """The inclusive gap range of a :class:`GapLayout`, ``None`` for a layout without gaps."""
     return tuple(layout.gaps) if isinstance(layout, GapLayout) else None  # type: ignore[return-value]
+
+
+def with_physics(layout: Layout, physics: Physics) -> Layout:
+    """``layout`` with its tasks built with ``physics`` (e.g. weaker robots or less friction for a
+    robustness evaluation): a layout with a ``physics`` field, or a wrapper (``layout`` field) of one.
+
+    Raises:
+        ValueError: a layout whose physics comes from a fixed structure (:class:`FixedLayout`) or that
+            has neither field, or ``physics`` with another number of robots.
+    """
+    if physics.robots != layout.physics.robots:
+        raise ValueError(f"the perturbed physics has {physics.robots} robots, the layout {layout.physics.robots}")
+    if dataclasses.is_dataclass(layout):
+        names = {f.name for f in dataclasses.fields(layout)}
+        if "physics" in names:
+            return cast(Layout, dataclasses.replace(layout, physics=physics))  # type: ignore[type-var]
+        if "layout" in names:
+            inner = with_physics(layout.layout, physics)  # type: ignore[attr-defined]
+            return cast(Layout, dataclasses.replace(layout, layout=inner))  # type: ignore[type-var]
+    raise ValueError(f"{type(layout).__name__} takes its physics from a fixed structure; perturb the "
+                     "structure file's physics instead")
 
 
 def make_gap(layout: Layout, gap: int) -> Task:
@@ -400,5 +423,5 @@ def layout_from_json(text: str) -> FixedLayout:
 __all__ = [
     "KNOWN_RECIPES", "CenteredGap", "FixedLayout", "Layout", "MultiGap", "Obstacles", "RandomGap",
     "GapLayout", "ObstacleLayout", "RandomTargets", "Recipe", "Task", "gap_range", "has_obstacles", "layout_from_json",
-    "make_gap", "wide_cells",
+    "make_gap", "wide_cells", "with_physics",
 ]

@@ -24,14 +24,19 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
 
 from drystone.agents.common import ActMode, Learner
+from drystone.game.perturb import Perturbation
 from drystone.tasks.buckets import rates_by_bucket
 from drystone.train.environments import Observer
-from drystone.train.rollout import Env, PolicyAct, learner_act, play_episode
+from drystone.train.rollout import Env, EpisodeResult, PolicyAct, learner_act, play_episode
+
+EpisodeSink = Callable[[str, int, int, EpisodeResult, list[tuple[int, Any, int, Any, bool]]], None]
+"""``on_episode(policy, gap, i, result, steps)`` after each evaluation episode (see :func:`evaluate_policy`)."""
 
 POLICY_MODES: dict[str, ActMode] = {"greedy": "greedy", "stochastic": "explore"}
 """Evaluation policy name → the act mode it plays with."""
@@ -84,7 +89,9 @@ def shared_generators(seed: int) -> GeneratorOf:
 def evaluate_policy(env: Env, act: PolicyAct, gaps: Sequence[int], episodes: Mapping[str, int],
                     generators: GeneratorOf, *, observer: Observer | None = None,
                     modes: Mapping[str, ActMode] = POLICY_MODES,
-                    should_stop: Callable[[], bool] | None = None) -> dict[str, dict[int, GapStats]] | None:
+                    should_stop: Callable[[], bool] | None = None,
+                    perturbation: Perturbation | None = None,
+                    on_episode: EpisodeSink | None = None) -> dict[str, dict[int, GapStats]] | None:
     """Success rate, mean return and mean length per policy and gap (module docstring).
 
     Args:
@@ -100,6 +107,12 @@ def evaluate_policy(env: Env, act: PolicyAct, gaps: Sequence[int], episodes: Map
             environment's observation dicts and returns environment actions).
         modes: policy name → act mode (default :data:`POLICY_MODES`).
         should_stop: polled before every episode; ``True`` abandons the evaluation.
+        perturbation: replaces actions (forced start, noise) as :func:`play_episode` does; episode
+            ``i`` of gap ``g`` draws from ``perturbation.generator(1000·g + i)`` for every policy
+            (common random numbers: greedy and stochastic meet the same perturbations).  Its physics
+            must already be ``env``'s (:func:`drystone.train.robustness.perturbed_env`).
+        on_episode: called after every episode with ``(policy, gap, i, result, steps)``, ``steps``
+            the ``(agent, state, action, mask, replaced)`` of every action (e.g. to record it).
 
     Returns:
         ``{policy: {gap: GapStats}}`` (gaps in the order of ``gaps``), or ``None`` when stopped.
@@ -120,11 +133,17 @@ def evaluate_policy(env: Env, act: PolicyAct, gaps: Sequence[int], episodes: Map
         for g in gaps:
             gen = generators(policy, g)
             results = []
-            for _ in range(n):
+            for i in range(n):
                 if should_stop is not None and should_stop():
                     return None
-                results.append(play_episode(env, act, modes[policy], gen, observer=observer, seed=0,
-                                            options={"gap": g}))
+                steps: list[tuple[int, Any, int, Any, bool]] = []
+                record = None if on_episode is None else (lambda *a: steps.append(a))
+                result = play_episode(env, act, modes[policy], gen, observer=observer, seed=0,
+                                      options={"gap": g}, perturbation=perturbation, episode_index=1000 * g + i,
+                                      on_action=record)
+                results.append(result)
+                if on_episode is not None:
+                    on_episode(policy, g, i, result, steps)
             stats[g] = GapStats(n, float(np.mean([r.success for r in results])),
                                 float(np.mean([np.mean(r.returns) for r in results])),
                                 float(np.mean([r.length for r in results])))
@@ -133,7 +152,8 @@ def evaluate_policy(env: Env, act: PolicyAct, gaps: Sequence[int], episodes: Map
 
 
 def evaluate_learners(env: Env, observer: Observer, learners: Sequence[Learner], gaps: Sequence[int],
-                      episodes: Mapping[str, int], seed: int) -> dict[str, dict[int, GapStats]]:
+                      episodes: Mapping[str, int], seed: int, *, perturbation: Perturbation | None = None,
+                      on_episode: EpisodeSink | None = None) -> dict[str, dict[int, GapStats]]:
     """:func:`evaluate_policy` of ``learners`` with :func:`seeded_generators` ``(seed)``: what
     ``drystone eval`` reports for a checkpoint (:func:`drystone.train.checkpoints.load_policy`).
 
@@ -144,7 +164,7 @@ def evaluate_learners(env: Env, observer: Observer, learners: Sequence[Learner],
         ``{policy: {gap: GapStats}}``.
     """
     out = evaluate_policy(env, learner_act(observer, learners), gaps, episodes, seeded_generators(seed),
-                          observer=observer)
+                          observer=observer, perturbation=perturbation, on_episode=on_episode)
     assert out is not None  # nothing can stop it
     return out
 
@@ -160,5 +180,5 @@ def bucket_rates(stats: Mapping[int, GapStats]) -> dict[str, float]:
     return rates_by_bucket(success_rates(stats))
 
 
-__all__ = ["POLICY_MODES", "GapStats", "GeneratorOf", "bucket_rates", "evaluate_learners", "evaluate_policy",
+__all__ = ["POLICY_MODES", "EpisodeSink", "GapStats", "GeneratorOf", "bucket_rates", "evaluate_learners", "evaluate_policy",
            "gap_generator", "seeded_generators", "shared_generators", "success_rates"]

@@ -23,6 +23,7 @@ import torch
 from drystone.agents.common import ActMode, Learner
 from drystone.envs.central import AssemblyEnv
 from drystone.envs.parallel import AssemblyParallelEnv
+from drystone.game.perturb import Perturbation, feasible_mask
 from drystone.train.environments import Observer
 
 Env = AssemblyEnv | AssemblyParallelEnv
@@ -32,6 +33,11 @@ PolicyAct = Callable[[int, Any, ActMode, torch.Generator | None], int]
 """``act(agent, observation, mode, generator) → action``: agent ``0`` in the centralized game, the robot
 index in the decentralized one; ``mode`` ``"greedy"`` (argmax) or ``"explore"`` (the behaviour policy);
 ``generator`` the sampling's generator (module docstring for what ``observation`` and ``action`` are)."""
+
+OnAction = Callable[[int, Any, int, Any, bool], None]
+"""``on_action(agent, state, action, mask, replaced)``: the environment action about to be taken in
+``state`` (a :class:`~drystone.game.BuildState`), its legal-action mask, and whether a perturbation
+replaced the agent's choice."""
 
 Transition = Callable[[int, Any, int, float, Any, bool], None]
 """``on_transition(agent, s, a, r, s′, terminal)``: ``s``, ``s′`` observations, ``a`` the chosen action."""
@@ -70,7 +76,8 @@ def learner_act(observer: Observer, learners: Sequence[Learner]) -> PolicyAct:
 def play_episode(env: Env, act: PolicyAct, mode: ActMode, generator: torch.Generator | None, *,
                  observer: Observer | None = None, seed: int | None = None,
                  options: dict[str, Any] | None = None, on_transition: Transition | None = None,
-                 on_step: Callable[[], None] | None = None) -> EpisodeResult:
+                 on_step: Callable[[], None] | None = None, perturbation: Perturbation | None = None,
+                 episode_index: int = 0, on_action: OnAction | None = None) -> EpisodeResult:
     """Play one episode of ``env`` with ``act`` (module docstring).
 
     Args:
@@ -81,6 +88,12 @@ def play_episode(env: Env, act: PolicyAct, mode: ActMode, generator: torch.Gener
         on_transition: sees every transition ``(agent, s, a, r, s′, terminal)`` (per robot and round
             when decentralized).
         on_step: runs after every environment step.
+        perturbation: replaces some actions (a forced start, noise; :mod:`drystone.game.perturb`)
+            with random legal ones drawn from ``perturbation.generator(episode_index)``; a replaced
+            action is not the agent's, so ``act`` is not asked and ``on_transition`` not called for it.
+            (The physics of a perturbation is the environment's: build it with the perturbed layout.)
+        on_action: sees every environment action before it is taken, ``(agent, state, action,
+            mask, replaced)`` (e.g. to record the episode).
 
     Returns:
         the episode's gap, returns, length, success and last event.
@@ -92,6 +105,13 @@ def play_episode(env: Env, act: PolicyAct, mode: ActMode, generator: torch.Gener
     def to_env(o: Any, q: int) -> int:
         return q if observer is None else observer.env_action(o, q)
 
+    rng = perturbation.generator(episode_index) if perturbation is not None and perturbation.acts else None
+
+    def replaced(step: int, state: Any, robot: int) -> int | None:
+        if rng is None or perturbation is None:
+            return None
+        return perturbation.override(step, lambda: feasible_mask(env.action_set, state, robot), rng)
+
     if isinstance(env, AssemblyEnv):
         cenv = cast(AssemblyEnv, env)  # AssemblyParallelEnv derives from an untyped base
         obs, info = cenv.reset(seed=seed, options=options)
@@ -99,10 +119,14 @@ def play_episode(env: Env, act: PolicyAct, mode: ActMode, generator: torch.Gener
         o = view(obs, cenv.state, None)
         ret, length = 0.0, 0
         while True:
-            q = act(0, o, mode, generator)
-            obs, r, term, trunc, info = cenv.step(to_env(o, q))
+            forced = replaced(length, cenv.state, cenv.state.robot)
+            q = act(0, o, mode, generator) if forced is None else -1
+            a = to_env(o, q) if forced is None else forced
+            if on_action is not None:
+                on_action(0, cenv.state, a, obs["action_mask"], forced is not None)
+            obs, r, term, trunc, info = cenv.step(a)
             o2 = view(obs, cenv.state, None)
-            if on_transition is not None:
+            if on_transition is not None and forced is None:
                 on_transition(0, o, q, float(r), o2, bool(term))
             ret += float(r)
             length += 1
@@ -119,13 +143,18 @@ def play_episode(env: Env, act: PolicyAct, mode: ActMode, generator: torch.Gener
     rets = [0.0] * len(agents)
     length = 0
     while True:
-        qs = [act(i, os_[i], mode, generator) for i in range(len(agents))]
-        actions = {a: to_env(os_[i], qs[i]) for i, a in enumerate(agents)}
+        forced = [replaced(length, penv.state, i) for i in range(len(agents))]  # each robot perturbed on its own
+        qs = [act(i, os_[i], mode, generator) if forced[i] is None else -1 for i in range(len(agents))]
+        actions = {a: to_env(os_[i], qs[i]) if forced[i] is None else int(forced[i])  # type: ignore[arg-type]
+                   for i, a in enumerate(agents)}
+        if on_action is not None:
+            for i, a in enumerate(agents):
+                on_action(i, penv.state, actions[a], obs_d[a]["action_mask"], forced[i] is not None)
         obs_d, rewards, terms, truncs, infos = penv.step(actions)
         for i, a in enumerate(agents):
             assert penv.state is not None
             o2 = view(obs_d[a], penv.state, i)
-            if on_transition is not None:
+            if on_transition is not None and forced[i] is None:
                 on_transition(i, os_[i], qs[i], float(rewards[a]), o2, bool(terms[a]))
             os_[i] = o2
             rets[i] += float(rewards[a])
@@ -138,4 +167,4 @@ def play_episode(env: Env, act: PolicyAct, mode: ActMode, generator: torch.Gener
             return EpisodeResult(info["gap"], rets, length, bool(info["success"]), event)
 
 
-__all__ = ["Env", "EpisodeResult", "PolicyAct", "Transition", "learner_act", "play_episode"]
+__all__ = ["Env", "EpisodeResult", "OnAction", "PolicyAct", "Transition", "learner_act", "play_episode"]
