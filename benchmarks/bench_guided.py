@@ -5,7 +5,9 @@
 
 For every gap and checkpoint: the learner's greedy policy alone (one environment episode), and MCTS
 (same seed, same budget) with the heuristic only, with the policy as prior, with the prior also
-driving the rollouts, and with the prior and the critic as leaf value instead of rollouts.  Reported:
+driving the rollouts, and with the prior and the critic as leaf value instead of rollouts; "ranked"
+variants also let the policy order each node's candidates (the children expanded are the policy's
+best three, not the heuristic's best six: what ``drystone plan --guide`` does).  Reported:
 solved, blocks, MCTS iterations, LP solves, seconds to the plan, policy calls.
 """
 
@@ -16,7 +18,7 @@ import json
 import time
 from pathlib import Path
 
-VARIANTS = ("heuristic", "prior", "prior+rollouts", "prior+value")
+VARIANTS = ("heuristic", "prior", "prior+rollouts", "prior+value", "ranked+rollouts", "ranked+value")
 
 
 def run(checkpoint: str, gap: int, budget: float, seed: int) -> list[dict]:
@@ -46,14 +48,19 @@ def run(checkpoint: str, gap: int, budget: float, seed: int) -> list[dict]:
                  "solved": info["event"] == "success", "blocks": steps, "iterations": "", "lp": "",
                  "seconds": round(time.perf_counter() - t0, 2), "calls": steps})
     for variant in VARIANTS:
-        guide.prior_calls = guide.value_calls = 0
+        guide.prior_calls = guide.value_calls = guide.rank_calls = 0
         kw: dict = {}
         if variant != "heuristic":
             kw["prior"] = guide.prior
-        if variant == "prior+rollouts":
+        if variant.endswith("+rollouts"):
             kw["rollout_policy"] = True
-        if variant == "prior+value":
+        if variant.endswith("+value"):
             kw["value"] = guide.value
+        if variant.startswith("ranked"):  # the policy orders the candidates; 3 children per node
+            from drystone.plan.registry import GUIDED_CHILDREN
+
+            kw["rank"] = guide.rank
+            kw["children_per_node"] = GUIDED_CHILDREN
         solver = StaticsSolver()
         t0 = time.perf_counter()
         found = MCTS(cfg.block_shapes, start_ground=task.start_ground, max_blocks=cfg.max_blocks, seed=seed,
@@ -63,7 +70,7 @@ def run(checkpoint: str, gap: int, budget: float, seed: int) -> list[dict]:
         rows.append({"checkpoint": str(path.parent), "gap": gap, "variant": variant,
                      "solved": isinstance(found, Plan), "blocks": len(found.moves) if isinstance(found, Plan) else "",
                      "iterations": stats.nodes, "lp": stats.lp_solves, "seconds": round(dt, 2),
-                     "calls": guide.prior_calls + guide.value_calls})
+                     "calls": guide.prior_calls + guide.value_calls + guide.rank_calls})
     return rows
 
 

@@ -32,8 +32,13 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     # SAC after cloning, at the 1 500 steps of docs/results.md's demos=bc rows: the critics are fitted
     # for 500 updates before the actor moves, a cloning term that fades over 1 000 updates, and a target
     # entropy near the cloned policy's
-    ("exp5.3-sac-cpu", (0, 1, 2), ("total_steps=1500", "eval_every=0", "demos=bc", "critic_warmup=500",
-                                   "bc_weight=1", "bc_decay=1000", "target_entropy=0.5"), "demos-bc-warm"),
+    ("exp5.3-sac-cpu", (0,), ("total_steps=1500", "eval_every=0", "demos=bc", "critic_warmup=500",
+                              "bc_weight=1", "bc_decay=1000", "target_entropy=0.5"), "demos-bc-warm"),
+    # the cloning term kept (no decay), the demonstrations also in the replay buffer
+    ("exp5.3-sac-cpu", (0, 1, 2), ("total_steps=1500", "eval_every=0", "demos=both", "critic_warmup=500",
+                                   "bc_weight=1", "target_entropy=0.5"), "demos-both-bc1"),
+    ("exp5.3-sac-cpu", (0, 1, 2), ("total_steps=1500", "eval_every=0", "demos=both", "critic_warmup=500",
+                                   "bc_weight=5", "target_entropy=0.5"), "demos-both-bc5"),
     ("exp5.2-exit", (0,), (), ""),
     # the thesis's failed experiment: decentralized robots, here trained on the planner's joint plans
     ("exp5.2-exit-decentral", (0, 1, 2), (), ""),

@@ -24,7 +24,9 @@ none was found within the budget (the reason is printed), 2 for bad arguments.
 
 --guide CHECKPOINT plans with MCTS guided by a trained learner (drystone train, centralized, same
 setup and mode): the policy weights the exploration of each node's children and drives the rollouts;
---guide-value replaces the rollouts by the critic's value (AlphaZero-style, docs/algorithms.md).
+--guide-value replaces the rollouts by the critic's value (AlphaZero-style, docs/algorithms.md);
+--guide-rank lets the policy order each node's candidates (the search expands the policy's best two
+instead of the heuristic's best six).
 
 --algorithm NAME chooses the search: portfolio (default: beam searches with several heuristics, then
 MCTS), beam, mcts, or any search registered with drystone.plan.register_search.
@@ -169,9 +171,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
         hooks = {"prior": guide.prior, "rollout_policy": True}
         if args.guide_value:
             hooks["value"] = guide.value
+        if args.guide_rank:
+            hooks["rank"] = guide.rank
         algorithm = "mcts"
-    elif args.guide_value:
-        print("drystone plan: --guide-value goes with --guide CHECKPOINT", file=sys.stderr)
+    elif args.guide_value or args.guide_rank:
+        print("drystone plan: --guide-value and --guide-rank go with --guide CHECKPOINT", file=sys.stderr)
         return 2
     result = plan_gap(args.setup, args.gap, args.mode, args.budget, args.seed, algorithm, **hooks)
     if result.episode is None:
@@ -277,6 +281,10 @@ def add_commands(subparsers: Any) -> None:
                         "prior and in the rollouts (needs torch)")
     p.add_argument("--guide-value", action="store_true",
                    help="with --guide: the learner's critic evaluates new leaves instead of rollouts")
+    p.add_argument("--guide-rank", action="store_true",
+                   help="with --guide: the policy orders each node's candidates and the search expands its "
+                        "best two (a strong policy, e.g. expert iteration's, with --guide-value: 7-70x fewer "
+                        "LP solves than the heuristic MCTS on exp 5.3 gaps 10-19)")
     p.add_argument("--gif", type=Path, help="also write an animated GIF")
     p.add_argument("--html", type=Path, help="also write a self-contained HTML animation")
     loop = p.add_argument_group(

@@ -32,7 +32,7 @@ import numpy as np
 
 from drystone.game.state import BuildState
 from drystone.plan.planner import move_action
-from drystone.plan.search import Child
+from drystone.plan.search import Child, Move
 from drystone.sim.structure import Structure
 from drystone.tasks import Task
 
@@ -70,6 +70,7 @@ class PolicyGuide:
         self.v_high = float(getattr(reward, "success", 5.0))
         self.prior_calls = 0
         self.value_calls = 0
+        self.rank_calls = 0
         self._cache: dict[tuple[object, ...], tuple[np.ndarray, np.ndarray, float]] = {}
 
     # ------------------------------------------------------------------ evaluation of a node
@@ -141,6 +142,21 @@ class PolicyGuide:
         p = p / p.sum() if p.sum() > 0 else np.full(k, 1.0 / k)
         weights: list[float] = ((1.0 - self.floor) * k * p + self.floor).tolist()
         return weights
+
+    def rank(self, structure: Structure, robot: int, moves: Sequence[Move]) -> list[float]:
+        """The policy's probability of each candidate move at a node (0 for a move it cannot express):
+        the planner's ordering hook (:data:`drystone.plan.registry.Rank`)."""
+        self.rank_calls += 1
+        actions, probs, _ = self._evaluate(structure, robot)
+        lookup = dict(zip(actions.tolist(), probs.tolist()))
+        aset = self.policy.env.action_set
+        out = []
+        for m in moves:
+            try:
+                out.append(lookup.get(move_action(aset, structure, m), 0.0))
+            except (ValueError, IndexError):  # a candidate outside the action set
+                out.append(0.0)
+        return out
 
     def value(self, structure: Structure, robot: int) -> float:
         """The critic's value of the node, in ``[0, 1]``."""

@@ -54,6 +54,8 @@ class MCTS:
         value: optional ``(structure, robot) -> value in [0, 1]`` replacing the rollout (value
             network; ``robot`` acts next).
         rollout_policy: rollouts draw children in proportion to ``prior`` (needs ``prior``).
+        rank: optional policy ordering of each node's candidates (:class:`~drystone.plan.search.Expander`):
+            the children expanded are the policy's best, not the heuristic's.
     """
 
     shapes: Sequence[Shape]
@@ -68,6 +70,7 @@ class MCTS:
     prior: Callable[[Structure, list[Child]], Sequence[float]] | None = None
     value: Callable[[Structure, int], float] | None = None
     rollout_policy: bool = False
+    rank: Callable[[Structure, int, list[Move]], Sequence[float]] | None = None
 
     def search(
         self, start: Structure, time_budget: float = 60.0, node_budget: int = 100_000,
@@ -80,7 +83,8 @@ class MCTS:
         lp0 = solver.solves
         t0 = time.perf_counter()
         rng = np.random.default_rng(self.seed)
-        ex = Expander(self.shapes, self.mode, self.heuristic, self.start_ground % max(1, start.n_grounds), self.seed, solver)
+        ex = Expander(self.shapes, self.mode, self.heuristic, self.start_ground % max(1, start.n_grounds), self.seed, solver,
+                      rank=self.rank)
         d0 = float(start.dstar.max()) if start.n_grounds > 1 else 1.0
         ex.best_dstar = d0
         table: dict[Key, _Stats] = {}

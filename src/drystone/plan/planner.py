@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from drystone.game.rules import apply
-from drystone.plan.registry import PORTFOLIO, Prior, SearchProblem, Value, get_search, searchers
+from drystone.plan.registry import PORTFOLIO, Prior, Rank, SearchProblem, Value, get_search, searchers
 from drystone.plan.search import Mode, Move, Plan, SearchStats
 from drystone.sim.episode import Action, EpisodeSpec
 from drystone.sim.physics import StaticsSolver
@@ -69,6 +69,7 @@ def plan(
     prior: Prior | None = None,
     value: Value | None = None,
     rollout_policy: bool = False,
+    rank: Rank | None = None,
     robot: int = 0,
 ) -> PlanResult:
     """Find a construction from ``start`` (grounds only) within ``budget`` seconds.
@@ -87,14 +88,14 @@ def plan(
         max_blocks: most blocks a plan may use.
         robot: the robot to act first (a search may start from any state of an episode: ``start`` may
             hold blocks and holds; the acting robot lets go first, as the rules say).
-        prior, value, rollout_policy: the policy hooks (:class:`~drystone.plan.MCTS`; e.g. a
+        prior, value, rollout_policy, rank: the policy hooks (:class:`~drystone.plan.MCTS`; e.g. a
             :class:`~drystone.plan.guide.PolicyGuide`), for the searchers that take them.
 
     Raises:
         ValueError: ``algorithm`` is not a registered search.
     """
     get_search(algorithm)  # an unknown name fails before any time is spent
-    problem = SearchProblem(shapes, mode, start_ground, max_blocks, seed, prior, value, rollout_policy)
+    problem = SearchProblem(shapes, mode, start_ground, max_blocks, seed, prior, value, rollout_policy, rank)
     t0 = time.perf_counter()
     solver = StaticsSolver()
     attempts: list[SearchStats] = []
@@ -168,7 +169,7 @@ class GapPlan:
 
 def plan_gap(setup: str, gap: int, mode: str = "last", budget: float = 60.0, seed: int = 0,
              algorithm: Algorithm = "portfolio", *, prior: Prior | None = None, value: Value | None = None,
-             rollout_policy: bool = False) -> GapPlan:
+             rollout_policy: bool = False, rank: Rank | None = None) -> GapPlan:
     """Plan one gap of a named setup and turn the plan into an episode (``drystone plan --gap``).
 
     Args:
@@ -179,7 +180,7 @@ def plan_gap(setup: str, gap: int, mode: str = "last", budget: float = 60.0, see
         budget: seconds for the whole search (> 0).
         seed: the search's seed.
         algorithm: a registered search (:func:`plan`).
-        prior, value, rollout_policy: policy hooks for the search (:func:`plan`), e.g. of a
+        prior, value, rollout_policy, rank: policy hooks for the search (:func:`plan`), e.g. of a
             :class:`~drystone.plan.guide.PolicyGuide` made for the same setup and gap.
 
     Returns:
@@ -198,7 +199,7 @@ def plan_gap(setup: str, gap: int, mode: str = "last", budget: float = 60.0, see
     task = make_gap(cfg.layout, gap)
     result = plan(task.structure, cfg.block_shapes, mode=mode, start_ground=task.start_ground,  # type: ignore[arg-type]
                   budget=budget, seed=seed, algorithm=algorithm, max_blocks=cfg.max_blocks,
-                  prior=prior, value=value, rollout_policy=rollout_policy)
+                  prior=prior, value=value, rollout_policy=rollout_policy, rank=rank)
     best = min((a.best_dstar for a in result.attempts), default=math.nan)
     force = max((a.max_robot_force for a in result.attempts), default=0.0)
     if result.plan is None:

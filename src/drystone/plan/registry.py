@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 from drystone.plan.mcts import MCTS
-from drystone.plan.search import BeamSearch, Child, Heuristic, Mode, Plan, SearchStats
+from drystone.plan.search import BeamSearch, Child, Heuristic, Mode, Move, Plan, SearchStats
 from drystone.sim.physics import StaticsSolver
 from drystone.sim.shapes import Shape
 from drystone.sim.structure import Structure
@@ -47,6 +47,14 @@ Prior = Callable[[Structure, list[Child]], Sequence[float]]
 
 Value = Callable[[Structure, int], float]
 """Leaf value hook: ``(structure, robot to act) -> value in [0, 1]`` (1 = a finished bridge)."""
+
+Rank = Callable[[Structure, int, list[Move]], Sequence[float]]
+"""Policy ordering hook: ``(structure, robot to act, candidate moves) -> one score per move`` (higher
+first); a guided search expands the policy's best candidates (:class:`~drystone.plan.search.Expander`)."""
+
+GUIDED_CHILDREN = 2
+"""Children per node of an MCTS whose candidates a policy orders (``rank``): the policy's choice is
+nearly always among its first three, so fewer children cost fewer LP solves (the heuristic MCTS keeps 6)."""
 
 PORTFOLIO: tuple[tuple[Heuristic, int, int], ...] = (
     (Heuristic(dstar=1.0, force=0.3, sides=0.3, height=-0.6), 24, 6),
@@ -89,6 +97,7 @@ class SearchProblem:
         prior: policy prior hook (:data:`Prior`), or ``None``.
         value: leaf value hook (:data:`Value`), or ``None``.
         rollout_policy: rollouts draw children in proportion to ``prior``.
+        rank: policy ordering hook (:data:`Rank`), or ``None``.
     """
 
     shapes: Sequence[Shape]
@@ -99,6 +108,7 @@ class SearchProblem:
     prior: Prior | None = None
     value: Value | None = None
     rollout_policy: bool = False
+    rank: Rank | None = None
 
 
 SearchFactory = Callable[[SearchProblem], Searcher | Iterable[Searcher]]
@@ -157,8 +167,10 @@ def beam(problem: SearchProblem) -> BeamSearch:
 
 def mcts(problem: SearchProblem) -> MCTS:
     """``"mcts"``: MCTS with the first portfolio heuristic and the problem's policy hooks."""
-    return MCTS(problem.shapes, problem.mode, PORTFOLIO[0][0], problem.start_ground, max_blocks=problem.max_blocks,
-                seed=problem.seed, prior=problem.prior, value=problem.value, rollout_policy=problem.rollout_policy)
+    return MCTS(problem.shapes, problem.mode, PORTFOLIO[0][0], problem.start_ground,
+                children_per_node=GUIDED_CHILDREN if problem.rank is not None else 6, max_blocks=problem.max_blocks,
+                seed=problem.seed, prior=problem.prior, value=problem.value, rollout_policy=problem.rollout_policy,
+                rank=problem.rank)
 
 
 def portfolio(problem: SearchProblem) -> Iterator[Searcher]:
@@ -178,5 +190,5 @@ register_search("beam", beam)
 register_search("mcts", mcts)
 
 
-__all__ = ["PORTFOLIO", "SEARCHES", "Prior", "SearchFactory", "SearchProblem", "Searcher", "Value", "get_search",
+__all__ = ["GUIDED_CHILDREN", "PORTFOLIO", "SEARCHES", "Prior", "Rank", "SearchFactory", "SearchProblem", "Searcher", "Value", "get_search",
            "register_search", "searchers"]

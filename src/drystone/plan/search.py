@@ -35,7 +35,7 @@ from __future__ import annotations
 import heapq
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -152,6 +152,10 @@ class Expander:
         start_ground: the ground the first block goes on in "last" mode.
         seed: tie-breaking jitter.
         solver: the LP solver (counts LP solves).
+        rank: optional policy ordering ``(structure, robot, candidate moves) -> one score per move``
+            (higher first; e.g. a policy's probabilities): candidates are built and checked in this
+            order instead of the heuristic's (ties broken by the heuristic), so a search guided by a
+            good policy spends its LP solves on the policy's choices.
     """
 
     shapes: Sequence[Shape]
@@ -160,6 +164,7 @@ class Expander:
     start_ground: int = 1
     seed: int = 0
     solver: StaticsSolver = field(default_factory=StaticsSolver)
+    rank: Callable[[Structure, int, list[Move]], Sequence[float]] | None = None
     generated: int = 0
     merged: int = 0
     best_dstar: float = math.inf
@@ -251,7 +256,13 @@ class Expander:
         cheap += 1e-6 * self._rng.random(len(cheap))
         nxt = (robot + 1) % n_robots
         out: list[Child] = []
-        for q in np.argsort(cheap, kind="stable").tolist():
+        order = np.argsort(cheap, kind="stable")
+        if self.rank is not None:  # the policy's order; the heuristic breaks ties
+            candidates = [Move(robot, int(fp.shape[q]), offsets[q], int(fp.support[q]), int(fp.k[q]),
+                               int(fp.support_side[q]), int(fp.new_side[q])) for q in range(len(fp))]
+            scores = np.asarray(self.rank(s, robot, candidates), dtype=np.float64)
+            order = np.lexsort((cheap, -scores))
+        for q in order.tolist():
             if seen is not None:
                 # the key needs only the blocks and holds: compute it before building the child
                 key = self._child_key(released, robot, nxt, int(fp.shape[q]), offsets[q])
