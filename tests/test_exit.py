@@ -276,3 +276,9 @@ def test_an_exit_checkpoint_guides_the_planner(tmp_path, capsys) -> None:
     assert guide.greedy_action(task.structure, 0) is not None
     assert main(["plan", "--gap", "2", "--setup", "quick", "--guide", str(tmp_path / "run"), "--guide-value",
                  "-o", str(tmp_path / "p.json")]) == 0, capsys.readouterr().err
+    assert main(["plan", "--gap", "2", "--setup", "quick", "--guide", str(tmp_path / "run"), "--guide-value",
+                 "--guide-rank", "-o", str(tmp_path / "q.json")]) == 0, capsys.readouterr().err
+    # the rank hook itself:
+    moves = [c.move for c in kids]
+    scores = guide.rank(task.structure, 0, moves)
+    assert len(scores) == len(moves) and all(0.0 <= x <= 1.0 for x in scores)

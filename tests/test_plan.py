@@ -190,3 +190,24 @@ def test_plan_gap_is_what_the_cli_plans():
         plan_gap("quick", 1, algorithm="nope")
     miss = plan_gap("exp5.3", 19, budget=0.05)
     assert not miss.found and miss.episode is None and "closest approach" in miss.message
+
+
+def test_a_rank_hook_orders_the_children() -> None:
+    """With a rank hook the expander builds the candidates in the hook's order (highest first): a hook
+    that prefers one candidate makes it the first child, whatever the heuristic thinks of it."""
+    from drystone.envs.registration import make_config
+    from drystone.plan.search import Expander
+
+    cfg = make_config("exp5.3")
+    task = cfg.layout.make(6)
+    plain = Expander(cfg.block_shapes, "last", start_ground=task.start_ground)
+    kids = plain.children(task.structure, 0, 6)
+    assert len(kids) >= 3
+    favourite = kids[-1].move  # the heuristic's sixth choice
+
+    def rank(structure, robot, moves):
+        return [1.0 if m == favourite else 0.0 for m in moves]
+
+    ranked = Expander(cfg.block_shapes, "last", start_ground=task.start_ground, rank=rank)
+    first = ranked.children(task.structure, 0, 2)
+    assert first[0].move == favourite and len(first) == 2
