@@ -375,3 +375,27 @@ def test_gap_outside_the_layout_is_a_clear_error():
         env.reset(options={"gap": 9})
     with pytest.raises(ValueError, match="no gaps"):
         de.parallel_env("exp5.2", layout=RandomTargets(15, 15)).reset(options={"gap": 2})
+
+
+@pytest.mark.parametrize("env_id", ["drystone/Quick-v0", "drystone/Exp53-v0"])
+def test_vector_envs_sync_and_async_agree(env_id: str) -> None:
+    """``gymnasium.make_vec`` over drystone ids works in both modes and gives the same rollouts for the
+    same seeds (Gymnasium's next-step autoreset: the step after a terminal one resets; a terminal state's
+    mask is all zeros, so any action is taken there)."""
+    import gymnasium as gym
+
+    def rollout(mode: str) -> list[tuple[float, ...]]:
+        env = gym.make_vec(env_id, num_envs=2, vectorization_mode=mode)
+        obs, _ = env.reset(seed=3)
+        rng = np.random.default_rng(0)
+        out = []
+        for _ in range(25):
+            acts = [int(rng.choice(np.flatnonzero(m))) if m.any() else 0 for m in obs["action_mask"]]
+            obs, r, term, trunc, _ = env.step(np.array(acts))
+            out.append((*map(float, r), *map(float, term)))
+        env.close()
+        return out
+
+    sync = rollout("sync")
+    assert sync == rollout("async")
+    assert any(t for row in sync for t in row[2:])  # some episode ended (and was reset)
