@@ -18,9 +18,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from drystone.commands import check, plan, render, robustness, sweep, train
+from drystone.commands import check, plan, playground, render, robustness, sweep, train, workshop
 
-MODULES = (check, render, plan, train, sweep, robustness)
+MODULES = (check, render, plan, train, sweep, robustness, workshop, playground)
 """The command modules, in the order their commands appear in ``drystone --help``."""
 
 
