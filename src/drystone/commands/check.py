@@ -62,6 +62,24 @@ def read_text(name: str) -> str:
         return fh.read()
 
 
+def read_json(name: str) -> Any:
+    """The JSON value of file ``name`` (``-``: standard input; UTF-8, a byte-order mark allowed).
+
+    Raises:
+        ValueError: the file cannot be read or is not JSON, with a one-line message that starts with
+            ``name``.
+    """
+    try:
+        return json.loads(read_text(name))
+    except (OSError, UnicodeDecodeError) as exc:
+        msg = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise ValueError(f"{name}: {msg}") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{name}: not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+    except RecursionError:
+        raise ValueError(f"{name}: not valid input: the JSON is nested too deeply") from None
+
+
 def _human(name: str, v: dict[str, Any], out: TextIO, n_blocks: int) -> None:
     if v["collision"] or v["out_of_bounds"]:
         what = " and ".join(

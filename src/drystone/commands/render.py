@@ -7,7 +7,7 @@ import json
 import sys
 from typing import Any
 
-from drystone.commands.check import read_text
+from drystone.commands.check import read_json
 from drystone.commands.outputs import prepare_output
 from drystone.commands.render_args import add_render_options, render_options_from
 
@@ -74,14 +74,9 @@ def cmd_render(args: argparse.Namespace) -> int:
     if suffix not in ("png", "svg", "gif", "html"):
         return fail(f"{out}: the output file must end in .png, .svg, .gif or .html")
     try:
-        data = json.loads(read_text(name))
-    except (OSError, UnicodeDecodeError) as exc:
-        msg = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        return fail(f"{name}: {msg}")
-    except json.JSONDecodeError as exc:
-        return fail(f"{name}: not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}")
-    except RecursionError:
-        return fail(f"{name}: not valid input: the JSON is nested too deeply")
+        data = read_json(name)
+    except ValueError as exc:
+        return fail(str(exc))
     fmt = data.get("format") if isinstance(data, dict) else None
     try:
         if fmt == FORMAT:

@@ -12,7 +12,7 @@ import json
 import sys
 from typing import Any
 
-from drystone.commands.check import read_text
+from drystone.commands.check import read_json
 from drystone.commands.outputs import prepare_output
 
 TEMPLATES_HELP = """\
@@ -216,14 +216,9 @@ def cmd_sheet(args: argparse.Namespace) -> int:
     if fmt != "png" and (args.page is not None or args.dpi is not None):
         return fail("--page and --dpi go with a .png output (one page as a picture)")
     try:
-        data = json.loads(read_text(name))
-    except (OSError, UnicodeDecodeError) as exc:
-        msg = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        return fail(f"{name}: {msg}")
-    except json.JSONDecodeError as exc:
-        return fail(f"{name}: not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}")
-    except RecursionError:
-        return fail(f"{name}: not valid input: the JSON is nested too deeply")
+        data = read_json(name)
+    except ValueError as exc:
+        return fail(str(exc))
     fmt_key = data.get("format") if isinstance(data, dict) else None
     if fmt_key != EPISODE_FORMAT:
         return fail(f"{name}: 'format' must be {EPISODE_FORMAT!r} (an episode, e.g. from drystone plan), "
