@@ -36,8 +36,6 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
                               "bc_weight=1", "bc_decay=1000", "target_entropy=0.5"), "demos-bc-warm"),
     # the cloning term kept (no decay), the demonstrations also in the replay buffer
     ("exp5.3-sac-cpu", (0, 1, 2), ("total_steps=1500", "eval_every=0", "demos=both", "critic_warmup=500",
-                                   "bc_weight=1", "target_entropy=0.5"), "demos-both-bc1"),
-    ("exp5.3-sac-cpu", (0, 1, 2), ("total_steps=1500", "eval_every=0", "demos=both", "critic_warmup=500",
                                    "bc_weight=5", "target_entropy=0.5"), "demos-both-bc5"),
     ("exp5.2-exit", (0,), (), ""),
     # the thesis's failed experiment: decentralized robots, here trained on the planner's joint plans
