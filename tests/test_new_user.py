@@ -36,7 +36,7 @@ def test_plan_creates_the_output_folders(tmp_path: Path, capsys: pytest.CaptureF
 
 def test_plan_checks_its_outputs_before_searching(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                                   monkeypatch: pytest.MonkeyPatch) -> None:
-    import drystone.plan.planner as planner
+    from drystone.plan import planner
 
     def no_search(*a: object, **k: object) -> None:
         raise AssertionError("the search ran although an output cannot be written")

@@ -91,7 +91,7 @@ def closed_loop(env: AssemblyEnv, task: Task, perturbation: Perturbation | None 
             need_plan = False
         forced = None
         if rng is not None and perturbation is not None:
-            forced = perturbation.override(st.steps, lambda: feasible_mask(env.action_set, st, st.robot), rng)
+            forced = perturbation.override(st.steps, lambda st=st: feasible_mask(env.action_set, st, st.robot), rng)
         if forced is not None:
             action = forced
             replaced += 1

@@ -34,7 +34,7 @@ from drystone.sim.episode_file import dumps_episode
 from drystone.tasks.buckets import rates_by_bucket
 from drystone.tasks.layouts import make_gap
 from drystone.train.checkpoints import CHECKPOINT_NAME, Policy, load_policy
-from drystone.train.evaluation import GapStats, evaluate_learners
+from drystone.train.evaluation import evaluate_learners
 from drystone.train.rollout import Env, EpisodeResult
 
 Record = Literal["none", "failures", "all"]
@@ -329,6 +329,13 @@ def summarize(doc: Mapping[str, Any]) -> dict[str, dict[float, dict[str, tuple[f
     return out
 
 
+def _cell(cols: Mapping[str, tuple[float, float, float]], b: str) -> str:
+    if b not in cols:
+        return "–"
+    m, lo, hi = cols[b]
+    return f"{100 * m:.0f} %" if lo == hi else f"{100 * m:.0f} % ({100 * lo:.0f}–{100 * hi:.0f})"
+
+
 def table(doc: Mapping[str, Any]) -> str:
     """A Markdown table of :func:`summarize`: one row per agent and level, one column per gap bucket
     and "all", each ``mean (min–max)`` over the agent's runs."""
@@ -341,15 +348,8 @@ def table(doc: Mapping[str, Any]) -> str:
     for agent, levels in summary.items():
         for level in sorted(levels):
             cols = levels[level]
-
-            def cell(b: str) -> str:
-                if b not in cols:
-                    return "–"
-                m, lo, hi = cols[b]
-                return f"{100 * m:.0f} %" if lo == hi else f"{100 * m:.0f} % ({100 * lo:.0f}–{100 * hi:.0f})"
-
-            lines.append(f"| {agent} | {level:g} | " + " | ".join(cell(b) for b in buckets) + f" | {cell('all')} | "
-                         f"{n_runs[agent]} |")
+            lines.append(f"| {agent} | {level:g} | " + " | ".join(_cell(cols, b) for b in buckets)
+                         + f" | {_cell(cols, 'all')} | {n_runs[agent]} |")
     return "\n".join(lines) + "\n"
 
 
