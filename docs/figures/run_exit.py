@@ -40,6 +40,11 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     ("exp5.2-exit", (0,), (), ""),
     # the thesis's failed experiment: decentralized robots, here trained on the planner's joint plans
     ("exp5.2-exit-decentral", (0, 1, 2), (), ""),
+    # gap 3 of exp 5.2 needs a 15-block plan (29 s of planner): 30 s per labelled state lets the
+    # labelling reach it from mid-episode states too
+    ("exp5.2-exit-decentral", (0,), ("exit_label_budget=30",), "label30"),
+    # exp 5.1's gaps 9-10 take the portfolio 7.5-8 s from the empty task; 10 s per labelled state
+    ("exp5.1-exit", (0,), ("exit_label_budget=10",), "label10"),
     ("exp5.1-exit", (1, 2), (), ""),
     ("exp5.2-exit", (1, 2), (), ""),
 ]
