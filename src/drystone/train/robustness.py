@@ -353,9 +353,9 @@ def table(doc: Mapping[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot(doc: Mapping[str, Any], path: Path | str) -> Path:
+def plot(doc: Mapping[str, Any], path: Path | str, title: str | None = None) -> Path:
     """Success (mean over the gaps) against the level, one line per agent with its min–max band over
-    runs (``.png`` or ``.svg``)."""
+    runs (``.png`` or ``.svg``); ``title`` replaces the default (setup, gaps, episodes)."""
     from drystone.render import plot_metric_curves
 
     curves: dict[str, list[tuple[list[float], list[float]]]] = {}
@@ -364,9 +364,9 @@ def plot(doc: Mapping[str, Any], path: Path | str) -> Path:
             pts = sorted((float(c["level"]), float(np.mean([float(v) for v in c["success"].values()])))
                          for c in doc["cells"] if c["agent"] == agent and c["run"] == run)
             curves.setdefault(agent, []).append(([x for x, _ in pts], [y for _, y in pts]))
-    title = f"{doc['setup']}, gaps {doc['gaps'][0]}–{doc['gaps'][-1]}, {doc['episodes']} episodes per gap"
+    title = title or f"{doc['setup']}, gaps {doc['gaps'][0]}–{doc['gaps'][-1]}, {doc['episodes']} episodes per gap"
     return plot_metric_curves({title: curves}, path, xlabel=doc.get("label", doc["kind"]), ylabel="success rate",
-                              size=(640, 420), points=None, ylim=(-0.02, 1.02))
+                              size=(720, 420), points=None, ylim=(-0.02, 1.02))
 
 
 __all__ = ["KINDS", "Agent", "CellResult", "episode_file", "evaluate_checkpoint", "evaluate_planner",
