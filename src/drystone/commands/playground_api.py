@@ -49,8 +49,8 @@ from matplotlib.colors import to_hex
 
 from drystone.envs.registration import SETUPS, make_config
 from drystone.game.actions import ActionSet
-from drystone.game.replay import Frame, Outcome, replay
-from drystone.game.rules import Transition, apply
+from drystone.game.replay import Frame, Outcome, SolvedStates, failure_reason, replay
+from drystone.game.rules import apply
 from drystone.game.state import next_robot
 from drystone.render.draw import RenderOptions, load_norm, view_box
 from drystone.render.scene import (
@@ -67,7 +67,7 @@ from drystone.sim import lattice
 from drystone.sim.episode import EPISODE_FORMAT, Action, EpisodeFileError, EpisodeSpec
 from drystone.sim.episode_file import episode_to_dict, parse_episode
 from drystone.sim.fileio import FORMAT, StructureFileError, build, parse_structure, structure_to_dict, verdict
-from drystone.sim.physics import StaticsSolver, Status
+from drystone.sim.physics import StaticsSolver
 from drystone.sim.shapes import BLOCK_NAMES, Shape, catalogue
 from drystone.sim.structure import Structure
 from drystone.tasks.layouts import gap_range, make_gap
@@ -304,61 +304,38 @@ def _relative_cells(s: Structure, place: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-class _Stands:
-    """The rules' ``stands`` verdict, remembering each state's LP (forces, failure points) for the frame."""
-
-    def __init__(self, solver: StaticsSolver) -> None:
-        self.solver = solver
-        self._done: dict[int, tuple[Structure, Any, tuple[Any, ...]]] = {}
-
-    def of(self, s: Structure) -> tuple[Any, tuple[Any, ...]]:
-        got = self._done.get(id(s))
-        if got is None:
-            res = s.stability(self.solver, forces=True)
-            if res.status is Status.ERROR:
-                raise ApiError(500, f"the LP solver failed: {res.message}")
-            fps = () if res.stable else tuple(s.failure_points(self.solver))
-            got = (s, res, fps)
-            self._done[id(s)] = got
-        return got[1], got[2]
-
-    def __call__(self, s: Structure) -> bool:
-        return bool(self.of(s)[0].stable)
+def _solved(solver: StaticsSolver | None) -> SolvedStates:
+    """The rules' ``stands`` verdict that keeps each state's LP (:class:`drystone.game.replay.SolvedStates`);
+    a solver failure is the server's (500), never the request's."""
+    return SolvedStates(solver or StaticsSolver())
 
 
-def _why(t: Transition, before: Structure) -> str:
-    """Why a transition failed, in the words of the episode replay."""
-    a = t.action
-    if t.event == "unstable_release":
-        return f"robot {a.robot} cannot let go of block {before.holds[a.robot]}: the structure falls"
-    assert a.placement is not None
-    pl = a.placement
-    if t.event == "out_of_bounds":
-        return f"the {pl.describe()} lies outside the {before.width}x{before.height} grid"
-    if t.event == "collision":
-        hit = t.hit
-        name = f"ground {hit}" if hit < t.structure.n_grounds else f"block {hit - t.structure.n_grounds}"
-        return f"the {pl.describe()} collides with {name}"
-    return f"the structure falls when robot {a.robot} lets go of the new {pl.shape.name}"
+def _of(stands: SolvedStates, s: Structure) -> tuple[Any, tuple[Any, ...]]:
+    try:
+        return stands.of(s)
+    except RuntimeError as exc:
+        raise ApiError(500, str(exc)) from None
 
 
 def step_frame(s: Structure, action: Action, step: int, solver: StaticsSolver | None = None) -> tuple[Frame, str]:
     """Robot ``action.robot`` acts in ``s`` (:func:`drystone.game.rules.apply`): the frame of step ``step``
     (the state after it, with its LP) and the rules' event."""
-    stands = _Stands(solver or StaticsSolver())
-    t = apply(s, action, stands)
-    res, fps = stands.of(t.structure)
+    stands = _solved(solver)
+    try:
+        t = apply(s, action, stands)
+    except RuntimeError as exc:
+        raise ApiError(500, str(exc)) from None
+    res, fps = _of(stands, t.structure)
     if t.failure:
         attempt = action.placement if t.event in ("unstable_release", "out_of_bounds", "collision") else None
-        return Frame(step, t.structure, action, Outcome.FAILURE, _why(t, s), res, fps, attempt), t.event
+        return Frame(step, t.structure, action, Outcome.FAILURE, failure_reason(t, s), res, fps, attempt), t.event
     outcome = Outcome.SUCCESS if t.success else Outcome.OK
     return Frame(step, t.structure, action, outcome, "", res, fps), t.event
 
 
 def start_frame(s: Structure, solver: StaticsSolver | None = None) -> Frame:
     """Frame 0 of a state loaded or made from a setup."""
-    stands = _Stands(solver or StaticsSolver())
-    res, fps = stands.of(s)
+    res, fps = _of(_solved(solver), s)
     return Frame(0, s, None, Outcome.OK, "", res, fps)
 
 

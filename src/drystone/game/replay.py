@@ -123,7 +123,7 @@ def _element_name(s: Structure, eid: int) -> str:
     return f"ground {eid}" if eid < s.n_grounds else f"block {eid - s.n_grounds}"
 
 
-class _Solve:
+class SolvedStates:
     """Solves each state's LP once (forces, and failure points when it does not stand); its call is
     the rules' ``stands`` verdict, and :meth:`of` returns what was solved for a state."""
 
@@ -149,8 +149,9 @@ class _Solve:
         return self.of(s)[0].stable
 
 
-def _why(t: Transition, before: Structure) -> str:
-    """The one-line reason of a failed transition, without the ``"step k: "`` prefix."""
+def failure_reason(t: Transition, before: Structure) -> str:
+    """The one-line reason of a failed transition from ``before``, without the ``"step k: "`` prefix
+    (what the replay, the animations and the playground say)."""
     a = t.action
     robot = a.robot
     if t.event == "unstable_release":
@@ -180,7 +181,7 @@ def replay(spec: EpisodeSpec, strict: bool = True, solver: StaticsSolver | None 
             a success.
         RuntimeError: the LP solver failed.
     """
-    solve = _Solve(solver or default_solver())
+    solve = SolvedStates(solver or default_solver())
     s = spec.initial_structure()
     res, fps = solve.of(s)
     frames = [Frame(0, s, None, Outcome.OK, "", res, fps)]
@@ -197,7 +198,7 @@ def replay(spec: EpisodeSpec, strict: bool = True, solver: StaticsSolver | None 
         t = apply(s, action, solve)
         res, fps = solve.of(t.structure)
         if t.failure:
-            why = _why(t, s)
+            why = failure_reason(t, s)
             if strict:
                 raise EpisodeFileError(f"step {k}: {why}")
             attempt = action.placement if t.event in ("unstable_release", "out_of_bounds", "collision") else None
@@ -209,4 +210,4 @@ def replay(spec: EpisodeSpec, strict: bool = True, solver: StaticsSolver | None 
     return Replay(spec, tuple(frames), outcome)
 
 
-__all__ = ["EpisodeOutcome", "Frame", "Outcome", "Replay", "replay"]
+__all__ = ["EpisodeOutcome", "Frame", "Outcome", "Replay", "SolvedStates", "failure_reason", "replay"]
