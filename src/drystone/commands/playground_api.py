@@ -541,6 +541,15 @@ def _ended(status: str) -> str:
             if status == "success" else "the episode ended in a failure; undo to go on building")
 
 
+def _live_state(body: Mapping[str, Any]) -> tuple[Structure, int]:
+    """The state and step number of a request that acts on an episode still going (409 otherwise)."""
+    s, status = _body_state(body)
+    step = _step(body)
+    if status != "ok":
+        raise ApiError(409, _ended(status))
+    return s, step
+
+
 def act(body: Mapping[str, Any]) -> dict[str, Any]:
     """``POST /api/act``: one robot action in the current state, decided by the rules.
 
@@ -550,10 +559,7 @@ def act(body: Mapping[str, Any]) -> dict[str, Any]:
     Raises:
         ApiError: 400 malformed, 409 the episode already ended.
     """
-    s, status = _body_state(body)
-    step = _step(body)
-    if status != "ok":
-        raise ApiError(409, _ended(status))
+    s, step = _live_state(body)
     action = parse_action(s, body.get("action"))
     frame, event = step_frame(s, action, step)
     return {"frame": view(frame, event)}
@@ -757,10 +763,7 @@ def plan_request(body: Mapping[str, Any]) -> dict[str, Any]:
     """
     from drystone.plan.registry import SEARCHES
 
-    s, status = _body_state(body)
-    step = _step(body)
-    if status != "ok":
-        raise ApiError(409, _ended(status))
+    s, step = _live_state(body)
     ctx = parse_context(body.get("context"))
     budget = body.get("budget", DEFAULT_PLAN_BUDGET)
     if not (isinstance(budget, (int, float)) and not isinstance(budget, bool) and math.isfinite(budget)

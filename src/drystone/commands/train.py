@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import signal
 import sys
 from pathlib import Path
@@ -273,37 +272,14 @@ def cmd_eval(args: argparse.Namespace) -> int:
     except ValueError as exc:
         return _error("eval", str(exc))
     perturbed = perturbation.acts or perturbation.physical
-    if perturbed and args.ray:
-        return _error("eval", "perturbations run without --ray (one process)")
+    if (perturbed or args.record) and args.ray:
+        return _error("eval", "perturbations and --record run without --ray (one process)")
     if args.record_all and not args.record:
         return _error("eval", "--record-all goes with --record DIR")
     greedy_n = args.episodes if perturbed else 1
     results: dict[str, Any]
     recorded: list[str] = []
-    if perturbed or args.record:
-        from drystone.train.robustness import evaluate_checkpoint
-
-        if args.record:
-            from drystone.commands.outputs import prepare_output
-
-            if (problem := prepare_output(args.record, folder=True)) is not None:
-                return _error("eval", f"--record {args.record}: {problem}")
-        results = {}
-        try:
-            for name, n in (("greedy", greedy_n), ("stochastic", args.episodes)):
-                if n == 0:
-                    continue
-                cell = evaluate_checkpoint(policy, perturbation, gaps, n, name, args.seed,  # type: ignore[arg-type]
-                                           record=("all" if args.record_all else "failures") if args.record else "none",
-                                           record_dir=args.record, agent=Path(path).parent.name or "agent")
-                recorded += cell.recorded
-                from drystone.train.evaluation import GapStats
-
-                results[name] = {g: GapStats(n, v, cell.mean_return.get(g, math.nan), math.nan)
-                                 for g, v in cell.success.items()}
-        except ValueError as exc:
-            return _error("eval", str(exc))
-    elif args.ray:
+    if args.ray:
         from drystone.scale import RayNotInstalled, evaluate_checkpoint
 
         try:
@@ -311,11 +287,25 @@ def cmd_eval(args: argparse.Namespace) -> int:
                                           temp_dir=args.ray_temp)
         except (RayNotInstalled, ValueError) as exc:
             return _error("eval", str(exc))
-    else:
+    else:  # one process; the perturbation (if any) and the recorder act inside the one episode loop
         from drystone.train.evaluation import evaluate_learners
+        from drystone.train.robustness import episode_recorder, perturbed_env
 
-        results = evaluate_learners(policy.env, policy.observer, policy.learners, gaps,
-                                    {"greedy": 1, "stochastic": args.episodes}, args.seed)
+        if args.record:
+            from drystone.commands.outputs import prepare_output
+
+            if (problem := prepare_output(args.record, folder=True)) is not None:
+                return _error("eval", f"--record {args.record}: {problem}")
+        try:
+            env = perturbed_env(policy.env, perturbation)
+            sink = episode_recorder(env, perturbation, Path(path).parent.name or "agent",
+                                    ("all" if args.record_all else "failures") if args.record else "none",
+                                    Path(args.record) if args.record else None, recorded)
+        except ValueError as exc:
+            return _error("eval", str(exc))
+        results = evaluate_learners(env, policy.observer, policy.learners, gaps,
+                                    {"greedy": greedy_n, "stochastic": args.episodes}, args.seed,
+                                    perturbation=perturbation if perturbed else None, on_episode=sink)
     report: dict[str, Any] = {"checkpoint": str(path), "preset": policy.cfg.preset, "episode": policy.episode}
     if perturbed:
         report["perturbation"] = perturbation.to_meta()

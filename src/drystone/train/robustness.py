@@ -105,8 +105,15 @@ class CellResult:
         return float(np.mean(list(self.success.values()))) if self.success else math.nan
 
 
-def _recorder(env: Env, perturbation: Perturbation, agent: str, record: Record, folder: Path | None,
-              written: list[str]) -> Callable[[str, int, int, EpisodeResult, list[Any]], None] | None:
+def episode_recorder(env: Env, perturbation: Perturbation, agent: str, record: Record, folder: Path | None,
+                     written: list[str]) -> Callable[[str, int, int, EpisodeResult, list[Any]], None] | None:
+    """The ``on_episode`` sink of :func:`drystone.train.evaluation.evaluate_policy` that writes the
+    ``record`` episodes (``"failures"`` or ``"all"``) into ``folder`` as ``AGENT-POLICY-gapG-epI-OUTCOME.json``
+    (:func:`episode_file`) and appends their paths to ``written``; ``None`` when nothing is recorded.
+
+    Raises:
+        ValueError: recording a decentralized run.
+    """
     if record == "none" or folder is None:
         return None
     if not isinstance(env, AssemblyEnv):
@@ -154,7 +161,7 @@ def evaluate_checkpoint(checkpoint: Path | str | Policy, perturbation: Perturbat
     folder = None if record_dir is None else Path(record_dir)
     if folder is not None and record != "none":
         folder.mkdir(parents=True, exist_ok=True)
-    sink = _recorder(env, perturbation, agent, record, folder, written)
+    sink = episode_recorder(env, perturbation, agent, record, folder, written)
     stats = evaluate_learners(env, pol.observer, pol.learners, gaps, {policy: episodes}, seed,
                               perturbation=perturbation, on_episode=sink)[policy]
     return CellResult({g: s.success_rate for g, s in stats.items()}, episodes, written, time.perf_counter() - t0,
@@ -369,5 +376,5 @@ def plot(doc: Mapping[str, Any], path: Path | str, title: str | None = None) -> 
                               size=(720, 420), points=None, ylim=(-0.02, 1.02))
 
 
-__all__ = ["KINDS", "Agent", "CellResult", "episode_file", "evaluate_checkpoint", "evaluate_planner",
+__all__ = ["KINDS", "Agent", "CellResult", "episode_file", "episode_recorder", "evaluate_checkpoint", "evaluate_planner",
            "level_perturbation", "perturbed_env", "plot", "summarize", "sweep", "table"]
