@@ -282,3 +282,26 @@ def test_an_exit_checkpoint_guides_the_planner(tmp_path, capsys) -> None:
     moves = [c.move for c in kids]
     scores = guide.rank(task.structure, 0, moves)
     assert len(scores) == len(moves) and all(0.0 <= x <= 1.0 for x in scores)
+
+
+def test_labels_planned_in_worker_processes_are_the_same(tmp_path) -> None:
+    """exit_jobs=2 plans the labels in two worker processes: the label cache, the dataset and the logs
+    equal those of a run that plans in the training process."""
+    runs = {}
+    for jobs in (1, 2):
+        cfg = get_preset("quick-exit").with_overrides(["episodes=8", "eval_every=0", "exit_rollouts=4",
+                                                       "exit_updates=10", "threads=1", f"exit_jobs={jobs}"])
+        tr = make_trainer(cfg, tmp_path / f"j{jobs}", tensorboard=False)
+        assert tr.run().status == "finished"
+        tr.close()
+        runs[jobs] = tr
+    a, b = runs[1], runs[2]
+    assert b.labels._pool is None and b.labels.prefetched > 0  # the workers planned; closed with the trainer
+    assert a.labels.cache == b.labels.cache and a.labels.planned == b.labels.planned
+    assert a.labels.lp_solves == b.labels.lp_solves
+    assert len(a.data) == len(b.data) and np.array_equal(a.data.target, b.data.target)
+    timing = ("wall_s", "iteration_s", "rollout_s", "label_s", "fit_s", "plan_s")
+    for name in ("episodes.csv", "train.csv"):
+        ra = [{k: v for k, v in r.items() if k not in timing} for r in read_csv(tmp_path / "j1" / name)]
+        rb = [{k: v for k, v in r.items() if k not in timing} for r in read_csv(tmp_path / "j2" / name)]
+        assert ra == rb, name

@@ -39,7 +39,8 @@ Verdict (--json prints one object per file; several files give JSON Lines with a
    "connected": bool | null,   (all grounds joined through blocks; corner contact counts)
    "robots": [{"robot": n, "block": i, "force": [fx, fy], "torque": m}, ...],
    "failure_points": [{"block": i, "point": [x, y], "kind": "tension|friction|robot_force|robot_torque|unsupported",
-                       "amount": a}, ...]}   (soft LP, only for an unstable structure)
+                       "amount": a}, ...]}   (soft LP, only for an unstable structure;
+                                            null with --no-failure-points)
 
 Exit status: 0 when every file is well-formed (an unstable or colliding structure is a verdict,
 not an error); 2 when a file is malformed (bad JSON, unknown shape, cells that do not match the
@@ -102,7 +103,7 @@ def _human(name: str, v: dict[str, Any], out: TextIO, n_blocks: int) -> None:
                 f"  robot {r['robot']} holds block {r['block']}: force ({fx:.3f}, {fy:.3f}), "
                 f"torque {r['torque']:.3f}\n"
             )
-    for f in v["failure_points"]:
+    for f in v["failure_points"] or ():
         x, y = f["point"]
         out.write(f"  failure: block {f['block']} {f['kind']} at ({x:.3f}, {y:.3f}), {f['amount']:.3f}\n")
 
@@ -127,7 +128,7 @@ def cmd_check(args: argparse.Namespace) -> int:
             else:
                 print(f"drystone check: {shown}: {msg}", file=sys.stderr)
             continue
-        v = verdict(spec)
+        v = verdict(spec, failure_points=not getattr(args, "no_failure_points", False))
         if "error" in v:
             status = max(status, 1)
         if args.json:
@@ -147,6 +148,11 @@ def add_commands(subparsers: Any) -> None:
     )
     check.add_argument("files", nargs="+", metavar="FILE", help="drystone.structure/1 JSON files (- for standard input)")
     check.add_argument("--json", action="store_true", help="print the verdict as JSON (JSON Lines for several files)")
+    check.add_argument(
+        "--no-failure-points", action="store_true",
+        help="do not name the failure points of unstable structures (\"failure_points\": null); the soft LP "
+        "that finds them is about half the time of checking an unstable structure",
+    )
     check.set_defaults(func=cmd_check)
 
 

@@ -56,7 +56,8 @@ class GraphEncoder:
     Args:
         action_set: the environment's action set (to decode the legal actions into nodes).
         undirected: add reverse relations.
-        solver: LP solver for the robot features (a private one by default).
+        solver: LP solver for the robot features (by default a shared one that loads every LP from
+            scratch, so that the features depend on the state alone).
     """
 
     action_set: ActionSet
@@ -171,5 +172,7 @@ _SOLVER: StaticsSolver | None = None
 def _solver() -> StaticsSolver:
     global _SOLVER
     if _SOLVER is None:
-        _SOLVER = StaticsSolver()
+        # cold solves: the robot features are then a function of the state alone (a warm start can end
+        # at another optimum of a degenerate LP, so the features would depend on what was encoded before)
+        _SOLVER = StaticsSolver(warm=False)
     return _SOLVER

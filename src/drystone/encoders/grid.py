@@ -14,19 +14,24 @@ exists), "is ground" ×2, holder ×2, region ×2 (as OD).
 
 With ``obstacles=True`` both encoders append two channels (r = 0, 1) that are 1 on obstacle cells.
 
+A call costs a few array operations whatever the number of blocks: every element's outer sides are
+indexed once while the element lives, and the per-cell channels are one lookup of a small per-element
+value table (one row per element, plus obstacle and empty) at the occupancy grid.
+
 Both are registered in :data:`drystone.encoders.registry.ENCODERS` as ``"od"`` and ``"oi"``;
 :func:`grid_encoder` builds any registered encoder by name.
 """
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
 from drystone.encoders.registry import GridEncoderLike, build_encoder, register_encoder
-from drystone.sim.structure import Structure
+from drystone.sim.structure import Element, Structure
 
 
 class EncoderInput(Protocol):
@@ -39,26 +44,54 @@ class EncoderInput(Protocol):
 BuildState = EncoderInput
 
 
-def _base_arrays(state: BuildState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    s = state.structure
+_OBSTACLE_ROW, _EMPTY_ROW = 0, 1  # rows of the per-element value tables: occupancy + 2 (-2 obstacle, -1 empty)
+
+
+def _padded_rows(s: Structure) -> np.ndarray:
+    """``[2, W+1, H+1]`` (indexed ``[r, x, y]``) row of every cell in a per-element value table:
+    ``occupancy + 2`` (0 obstacle, 1 empty, ``2 + e`` element ``e``), the guard column and row empty."""
     w, h = s.width, s.height
-    occ = np.full((w + 1, h + 1, 2), -1, dtype=np.int64)
-    occ[:w, :h] = s.occupancy()
-    obstacle = occ == -2
-    occ[obstacle] = -1
-    elem = occ.copy()
+    rows = np.full((2, w + 1, h + 1), _EMPTY_ROW, dtype=np.int64)
+    np.add(s.occupancy().transpose(2, 0, 1), 2, out=rows[:, :w, :h])
+    return rows
+
+
+def _fill(out: np.ndarray, table: np.ndarray, rows: np.ndarray) -> None:
+    """Write ``table`` ``[n_elements + 2, m]`` (float64) looked up at ``rows`` into ``out`` ``[2m, W+1,
+    H+1]`` (float32), channel ``2c + r`` holding column ``c`` for cells with orientation ``r``."""
+    out[...] = np.take(table.T.astype(np.float32), rows, axis=1).reshape(out.shape)
+
+
+def _holder_region(s: Structure) -> tuple[np.ndarray, np.ndarray]:
+    """``[n_elements]`` holding robot (-1: none) and region (-1: none) of every element."""
     g = s.n_grounds
-    block = occ - g + 1  # 1-based block id
-    occ = np.where(occ < 0, -1, np.where(occ < g, 0, block))
-    region_of = s.region
-    holder_of = np.full(len(s.elements), -1)
+    holder = np.full(len(s.elements), -1, dtype=np.int64)
     for n, b in enumerate(s.holds):
         if b >= 0:
-            holder_of[g + b] = n
-    safe = np.maximum(elem, 0)
-    region = np.where(elem >= 0, region_of[safe] if len(region_of) else -1, -1)
-    holder = np.where(elem >= 0, holder_of[safe] if len(holder_of) else -1, -1)
-    return np.stack([occ, holder, region]), elem, obstacle
+            holder[g + b] = n
+    return holder, s.region
+
+
+_SIDE_FLATS: weakref.WeakKeyDictionary[Element, tuple[tuple[int, int], np.ndarray]] = weakref.WeakKeyDictionary()
+"""Per element: the grid it was indexed for and its outer sides' flat indices (see :func:`_sides_index`)."""
+
+
+def _sides_index(s: Structure) -> np.ndarray:
+    """Flat indices, into a ``[C, W+1, H+1]`` array, of the outer-side channels ``3r + s`` at every
+    element's outer sides (computed once per element and kept while it lives)."""
+    grid = (s.width, s.height)
+    plane = (s.width + 1) * (s.height + 1)
+    cache = _SIDE_FLATS
+    parts = []
+    for e in s.elements:
+        hit = cache.get(e)
+        if hit is None or hit[0] != grid:
+            sides = e.sides
+            flat = (3 * sides[:, 2] + sides[:, 3]) * plane + sides[:, 0] * (s.height + 1) + sides[:, 1]
+            hit = (grid, flat)
+            cache[e] = hit
+        parts.append(hit[1])
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -80,12 +113,20 @@ class OrderDependentGrid:
 
     def __call__(self, state: BuildState) -> np.ndarray:
         """Encode ``state``."""
-        (occ, holder, region), _, obstacle = _base_arrays(state)
-        scale = (self.max_blocks, self.n_robots, self.n_regions)
-        parts = [a.transpose(2, 0, 1) / float(max(sc, 1)) for a, sc in zip((occ, holder, region), scale)]
+        s = state.structure
+        g = s.n_grounds
+        holder, region = _holder_region(s)
+        ids = np.concatenate([np.zeros(g, dtype=np.int64), np.arange(1, s.n_blocks + 1, dtype=np.int64)])
+        # value table, one row per occupancy + 2, columns (block id, holder, region) before scaling
+        table = np.full((len(s.elements) + 2, 3), -1.0)
+        table[2:, 0], table[2:, 1], table[2:, 2] = ids, holder, region
+        table /= np.array([max(sc, 1) for sc in (self.max_blocks, self.n_robots, self.n_regions)], dtype=np.float64)
+        rows = _padded_rows(s)
+        out = np.empty(self.shape(s.width, s.height), dtype=np.float32)
+        _fill(out[:6], table, rows)
         if self.obstacles:
-            parts.append(obstacle.transpose(2, 0, 1).astype(np.float64))
-        return np.concatenate(parts).astype(np.float32)
+            out[6:8] = rows == _OBSTACLE_ROW
+        return out
 
 
 @dataclass(frozen=True)
@@ -107,21 +148,25 @@ class OrderIndependentGrid:
     def __call__(self, state: BuildState) -> np.ndarray:
         """Encode ``state``."""
         s = state.structure
-        w, h = s.width, s.height
-        (occ, holder, region), elem, obstacle = _base_arrays(state)
-        out = np.zeros((self.channels(), w + 1, h + 1), dtype=np.float32)
-        for e in s.elements:
-            sides = e.sides
-            ch = 3 * sides[:, 2] + sides[:, 3]  # (r, s) order = orientation order
-            out[ch, sides[:, 0], sides[:, 1]] = 1.0
-        last = s.n_grounds + s.n_blocks - 1 if s.n_blocks else -1
-        is_last = (elem == last) if last >= 0 else (occ == 0)
-        out[6:8] = is_last.transpose(2, 0, 1)
-        out[8:10] = (occ == 0).transpose(2, 0, 1)
-        out[10:12] = holder.transpose(2, 0, 1) / float(max(self.n_robots, 1))
-        out[12:14] = region.transpose(2, 0, 1) / float(max(self.n_regions, 1))
+        g = s.n_grounds
+        out = np.zeros(self.shape(s.width, s.height), dtype=np.float32)
+        out.reshape(-1)[_sides_index(s)] = 1.0
+        holder, region = _holder_region(s)
+        # value table, one row per occupancy + 2, columns (is last, is ground, holder, region)
+        table = np.zeros((len(s.elements) + 2, 4))
+        table[:, 2:] = -1.0
+        if s.n_blocks:
+            table[-1, 0] = 1.0
+        else:
+            table[2 : 2 + g, 0] = 1.0  # the ground cells while no block exists
+        table[2 : 2 + g, 1] = 1.0
+        table[2:, 2], table[2:, 3] = holder, region
+        table[:, 2] /= float(max(self.n_robots, 1))
+        table[:, 3] /= float(max(self.n_regions, 1))
+        rows = _padded_rows(s)
+        _fill(out[6:14], table, rows)
         if self.obstacles:
-            out[14:16] = obstacle.transpose(2, 0, 1)
+            out[14:16] = rows == _OBSTACLE_ROW
         return out
 
 

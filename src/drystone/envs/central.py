@@ -47,7 +47,15 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
     **Info** ``action_mask``, ``robot`` (to act next), ``event`` (``placed``, ``success``,
     ``unstable_release``, ``collision``, ``out_of_bounds``, ``illegal``, ``timeout``,
     ``no_legal_action``), ``gap``,
-    ``n_blocks``, ``success``.
+    ``n_blocks``, ``success``; with ``config.legal_actions_info`` also ``legal_actions``: the sparse
+    form of the mask, ``int64 [m]`` sorted flat indices of the legal actions (read-only; equal to
+    ``np.flatnonzero(obs["action_mask"])``, empty at a terminal state; always available as
+    :meth:`legal_actions`).  It is off by default because Gymnasium's vector environments stack every
+    info array and cannot stack arrays of different lengths.
+
+    The mask costs what the legal set costs, not what the action space costs: the legal indices are
+    computed once per step (:meth:`drystone.game.actions.ActionSet.legal`) and the dense mask is
+    written from them.  The arrays returned are never written to afterwards (each step builds new ones).
 
     Args:
         config: an :class:`~drystone.envs.core.EnvConfig`; keyword arguments override its fields.
@@ -85,29 +93,45 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         self.solver = StaticsSolver()
         self.state: BuildState | None = None
         self._stands = lambda s: s.is_stable(self.solver)
-        self._mask = np.zeros(self.action_set.n, dtype=np.int8)
+        self._no_legal = np.zeros(0, dtype=np.int64)
+        self._no_legal.setflags(write=False)
+        self._legal: np.ndarray = self._no_legal
 
     # ------------------------------------------------------------------ helpers
-    def _compute_mask(self) -> np.ndarray:
+    def _set_legal(self, terminal: bool) -> None:
+        """The legal actions of ``self.state`` (none at a terminal state), once per step: the masks
+        handed out are written from them, legality is checked against them."""
         assert self.state is not None
         st = self.state
-        return self.action_set.mask(st.structure, st.robot, st.task.start_ground, self.config.remove_colliding)
+        self._legal = (
+            self._no_legal if terminal
+            else self.action_set.legal(st.structure, st.robot, st.task.start_ground, self.config.remove_colliding)
+        )
+
+    @property
+    def _mask(self) -> np.ndarray:
+        """The current ``[n]`` int8 mask (a fresh array: each one handed out is its own, never written
+        to afterwards; a fresh zero array costs only the pages the legal set touches)."""
+        return self.action_set.mask_of(self._legal)
 
     def _obs(self) -> dict[str, np.ndarray]:
         assert self.state is not None
         obs = self.encoder(self.state) if self.encoder is not None else np.zeros((0,), np.float32)
-        return {"observation": obs, "action_mask": self._mask.copy()}
+        return {"observation": obs, "action_mask": self._mask}
 
     def _info(self, event: str = "reset", success: bool = False) -> dict[str, Any]:
         assert self.state is not None
-        return {
-            "action_mask": self._mask.copy(),
+        info = {
+            "action_mask": self._mask,
             "robot": self.state.robot,
             "event": event,
             "gap": self.state.task.gap,
             "n_blocks": self.state.structure.n_blocks,
             "success": success,
         }
+        if self.config.legal_actions_info:
+            info["legal_actions"] = self._legal
+        return info
 
     def observe(self, state: BuildState) -> dict[str, np.ndarray]:
         """The observation dict (``{"observation", "action_mask"}``) this environment would return in
@@ -120,7 +144,14 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
 
     def action_masks(self) -> np.ndarray:
         """The current mask as booleans (the sb3-contrib ``MaskablePPO`` convention)."""
-        return self._mask.astype(bool)
+        out = np.zeros(self.action_set.n, dtype=bool)
+        out[self._legal] = True
+        return out
+
+    def legal_actions(self) -> np.ndarray:
+        """``int64 [m]`` sorted flat indices of the current legal actions (read-only; the non-zeros of
+        the mask; empty at a terminal state)."""
+        return self._legal
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -131,7 +162,7 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         super().reset(seed=seed)
         task = task_from_options(self.config.layout, options, self.np_random)
         self.state = BuildState(task.structure, task, robot=0, steps=0)
-        self._mask = self._compute_mask()
+        self._set_legal(terminal=False)
         return self._obs(), self._info()
 
     def step(self, action: int) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
@@ -139,7 +170,7 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         if self.state is None or self.state.done:
             raise RuntimeError("call reset() before step(): the episode has not started or has ended")
         st = self.state
-        result = sequential_step(st, self.action_set, int(action), self._mask, self._stands)
+        result = sequential_step(st, self.action_set, int(action), None, self._stands, legal=self._legal)
         reward = float(self.config.reward(result.step_outcome()))
         steps = st.steps + 1
         terminated = result.failure or result.success
@@ -154,8 +185,8 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         self.state = BuildState(
             result.structure, st.task, (st.robot + 1) % self.config.n_robots, steps, done=terminated or truncated
         )
-        self._mask = np.zeros(self.action_set.n, dtype=np.int8) if terminated else self._compute_mask()
-        if not terminated and not self._mask.any():
+        self._set_legal(terminal=terminated)
+        if not terminated and len(self._legal) == 0:
             # a dead end: the next robot cannot act (see drystone.envs.core)
             terminated, truncated, event = True, False, "no_legal_action"
             reward = float(self.config.reward(StepOutcome("place", failure=True)))

@@ -45,6 +45,10 @@ class EnvConfig:
         encoder: observation encoding, ``"oi"`` (order-independent grid, 14 channels), ``"od"``
             (order-dependent grid, 6 channels) or ``"none"`` (a zero-size placeholder; use
             :mod:`drystone.encoders` on ``env.unwrapped.state``).
+        legal_actions_info: also put the sparse form of the mask in ``info["legal_actions"]``
+            (``int64 [m]``, the sorted flat indices of the legal actions, read-only).  Off by default:
+            Gymnasium's vector environments stack info arrays and cannot stack ones of different
+            lengths; a single environment (or a PettingZoo one) can turn it on.
     """
 
     layout: Layout = field(default_factory=RandomGap)
@@ -56,6 +60,7 @@ class EnvConfig:
     timeout_is_failure: bool = False
     reward: RewardFn = field(default_factory=ModularReward)
     encoder: str = "oi"
+    legal_actions_info: bool = False
 
     def __post_init__(self) -> None:
         if self.n_robots < 1:

@@ -43,6 +43,13 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
     step limit is
     ``config.max_blocks`` rounds (truncation, or failure with ``timeout_is_failure``).
 
+    **Info** per agent: ``action_mask``, ``event``, ``gap``, ``n_blocks``, ``success``; with
+    ``config.legal_actions_info`` also ``legal_actions`` (``int64 [m]`` sorted flat indices of the
+    agent's legal actions, read-only, equal to ``np.flatnonzero(obs[agent]["action_mask"])``; always
+    available as :meth:`legal_actions`).  The per-robot set has no robot dimension, so every robot's
+    legal set is the same: it is computed once per round from the state before anyone acts, and
+    every agent's mask is written from it.
+
     **Rewards**: each robot's modular reward (place −0.2 + closer + contact sides, stay −0.3, failure −2,
     success +5 to everyone), then aggregated: ``"mean"`` (default: the thesis code's shared reward),
     ``"sum"`` or ``"individual"``.
@@ -91,7 +98,9 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
         self._obs_shape = self.encoder.shape(w, h) if self.encoder is not None else (0,)
         self.solver = StaticsSolver()
         self.state: BuildState | None = None
-        self._masks: dict[str, np.ndarray] = {}
+        self._no_legal = np.zeros(0, dtype=np.int64)
+        self._no_legal.setflags(write=False)
+        self._legal: np.ndarray = self._no_legal
         self._rng = np.random.default_rng()
 
     @functools.cache  # noqa: B019 - one space object per agent, as PettingZoo expects
@@ -112,24 +121,35 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
     def _robot(self, agent: str) -> int:
         return self.possible_agents.index(agent)
 
-    def _compute_masks(self) -> dict[str, np.ndarray]:
+    def _set_legal(self, terminal: bool) -> None:
+        """The legal actions of ``self.state`` (none at a terminal state), once per round: every
+        agent's mask is written from them and every agent's action is checked against them."""
         assert self.state is not None
         st = self.state
-        return {
-            a: self.action_set.mask(st.structure, self._robot(a), st.task.start_ground, self.config.remove_colliding)
-            for a in self.possible_agents
-        }
+        aset = self.action_set
+        # the per-robot set has no robot dimension: one legal set serves every robot
+        self._legal = (
+            self._no_legal if terminal
+            else aset.legal(st.structure, 0, st.task.start_ground, self.config.remove_colliding)
+        )
+
+    def legal_actions(self, agent: str) -> np.ndarray:
+        """``int64 [m]`` sorted flat indices of ``agent``'s current legal actions (read-only; the
+        non-zeros of its mask; empty at a terminal state)."""
+        self._robot(agent)  # a clear error for an unknown agent
+        return self._legal
 
     def _observations(self) -> dict[str, dict[str, np.ndarray]]:
         assert self.state is not None
         grid = self.encoder(self.state) if self.encoder is not None else np.zeros((0,), np.float32)
-        return {a: {"observation": grid, "action_mask": self._masks[a].copy()} for a in self.possible_agents}
+        mask_of = self.action_set.mask_of
+        return {a: {"observation": grid, "action_mask": mask_of(self._legal)} for a in self.possible_agents}
 
     def _infos(self, events: dict[str, str], success: bool) -> dict[str, dict[str, Any]]:
         assert self.state is not None
-        return {
+        infos: dict[str, dict[str, Any]] = {
             a: {
-                "action_mask": self._masks[a].copy(),
+                "action_mask": self.action_set.mask_of(self._legal),
                 "event": events.get(a, "reset"),
                 "gap": self.state.task.gap,
                 "n_blocks": self.state.structure.n_blocks,
@@ -137,6 +157,10 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
             }
             for a in self.possible_agents
         }
+        if self.config.legal_actions_info:
+            for info in infos.values():
+                info["legal_actions"] = self._legal
+        return infos
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
         """Start an episode; options as :meth:`drystone.envs.central.AssemblyEnv.reset`."""
@@ -145,7 +169,7 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
         task = task_from_options(self.config.layout, options, self._rng)
         self.agents = list(self.possible_agents)
         self.state = BuildState(task.structure, task, robot=-1, steps=0)
-        self._masks = self._compute_masks()
+        self._set_legal(terminal=False)
         return self._observations(), self._infos({}, False)
 
     def step(self, actions: dict[str, int]) -> tuple[dict[str, Any], dict[str, float], dict[str, bool], dict[str, bool], dict[str, Any]]:
@@ -155,7 +179,8 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
         st = self.state
         aset = self.action_set
         acts = {
-            self._robot(a): to_action(st, aset, int(actions.get(a, aset.stay_index)), self._masks[a], self._robot(a))
+            self._robot(a): to_action(st, aset, int(actions.get(a, aset.stay_index)), None, self._robot(a),
+                                      legal=self._legal)
             for a in self.possible_agents
         }
         rnd = simultaneous_round(st.structure, acts, lambda s: s.is_stable(self.solver))
@@ -175,9 +200,7 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
         raw = [self.config.reward(outcomes[a]) for a in self.possible_agents]
         rewards = dict(zip(self.possible_agents, aggregate(raw, self.aggregation)))
         self.state = BuildState(s, st.task, -1, steps, done=terminated or truncated)
-        self._masks = (
-            {a: np.zeros(aset.n, dtype=np.int8) for a in self.possible_agents} if terminated else self._compute_masks()
-        )
+        self._set_legal(terminal=terminated)
         obs = self._observations()
         infos = self._infos(events, success)
         terms = {a: terminated for a in self.possible_agents}

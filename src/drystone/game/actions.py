@@ -21,6 +21,8 @@ the last support type, facts §11.8; fixed here).
 
 from __future__ import annotations
 
+import dataclasses
+import weakref
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Literal
@@ -29,10 +31,13 @@ import numpy as np
 
 from drystone.sim.actions import combined_table
 from drystone.sim.shapes import Shape
-from drystone.sim.structure import Structure
+from drystone.sim.structure import Element, Structure
 from drystone.sim.types import IntArray
 
 Mode = Literal["last", "any"]
+
+_EMPTY = -1  # Structure.occupancy() of an empty cell
+_NO_CELLS = np.zeros((0, 1), dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -118,6 +123,10 @@ class ActionSet:
         return int(np.ravel_multi_index((0,) * (len(self.dims) - 4) + (len(self.block_shapes), 0, 0, 0), self.dims))
 
     @cached_property
+    def _stay_array(self) -> IntArray:
+        return np.array([self.stay_index], dtype=np.int64)
+
+    @cached_property
     def _ground_key(self) -> dict[frozenset[tuple[int, int, int]], int]:
         return {g.key: u for u, g in enumerate(self.ground_shapes)}
 
@@ -154,17 +163,49 @@ class ActionSet:
         n = min(len(structure.elements), structure.n_grounds + self.max_blocks)
         return list(range(n))
 
+    def legal(self, structure: Structure, robot: int, start_ground: int, remove_colliding: bool) -> IntArray:
+        """``[m]`` int64 flat indices of the actions robot ``robot`` may take, sorted ascending (the
+        non-zeros of :meth:`mask`; facts §2.6).  Read-only.
+
+        Costs what the legal set costs: each support element's candidates (and, with collision
+        removal, the cells they cover) are computed once per element and kept while the element lives;
+        a call gathers them and checks every candidate's cells in one occupancy lookup.
+        """
+        idx_parts: list[IntArray] = []
+        cell_parts: list[IntArray] = []
+        for e in self.supports(structure, start_ground):
+            local, cells = self._element_candidates(structure, e, remove_colliding)
+            if len(local):
+                idx_parts.append(self._base(structure, robot, e) + local)
+                cell_parts.append(cells)
+        if not idx_parts:
+            out = np.zeros(0, dtype=np.int64)
+        else:
+            # supports come in slot order and each element's candidates are sorted: already ascending
+            out = idx_parts[0] if len(idx_parts) == 1 else np.concatenate(idx_parts)
+            if remove_colliding:
+                cells = cell_parts[0] if len(cell_parts) == 1 else np.concatenate(cell_parts)
+                free = structure.occupancy().reshape(-1)[cells] == _EMPTY
+                out = out[free.all(axis=1)]
+            if self.mode == "any" and structure.n_grounds > self.n_regions:
+                out = np.unique(out)  # more grounds than ground slots: slots overlap (as they always did)
+        if self.per_robot:
+            at = int(np.searchsorted(out, self.stay_index))
+            out = np.concatenate((out[:at], self._stay_array, out[at:]))
+        out.setflags(write=False)
+        return out
+
+    def mask_of(self, legal: IntArray) -> np.ndarray:
+        """The ``[n]`` int8 mask whose non-zeros are ``legal`` (a fresh array)."""
+        out = np.zeros(self.n, dtype=np.int8)
+        out[legal] = 1
+        return out
+
     def mask(
         self, structure: Structure, robot: int, start_ground: int, remove_colliding: bool
     ) -> np.ndarray:
-        """``[n]`` int8 mask of the actions robot ``robot`` may take (facts §2.6)."""
-        out = np.zeros(self.n, dtype=np.int8)
-        for e in self.supports(structure, start_ground):
-            idx = self._entries(structure, robot, e, remove_colliding)
-            out[idx] = 1
-        if self.per_robot:
-            out[self.stay_index] = 1
-        return out
+        """``[n]`` int8 mask of the actions robot ``robot`` may take (facts §2.6; a fresh array)."""
+        return self.mask_of(self.legal(structure, robot, start_ground, remove_colliding))
 
     def _base(self, structure: Structure, robot: int, element: int) -> int:
         inner = self._inner_size
@@ -175,16 +216,37 @@ class ActionSet:
             return base
         return 0 if self.per_robot else robot * inner
 
-    def _entries(self, structure: Structure, robot: int, element: int, remove_colliding: bool) -> IntArray:
-        u = self.support_type(structure, element)
-        local, delta, cells = self._table(u)
-        idx = self._base(structure, robot, element) + local
-        if not remove_colliding or len(local) == 0:
-            return idx
-        off = structure.elements[element].offset
-        shift = np.array([off[0], off[1], 0], dtype=np.int64)
-        fits = structure.cells_fit(cells + shift)
-        return idx[fits]
+    def __getstate__(self) -> dict[str, object]:
+        # the per-element cache holds weak references (not picklable); it refills itself
+        state = dict(self.__dict__)
+        state.pop("_candidates", None)
+        return state
+
+    @cached_property
+    def _candidates(self) -> weakref.WeakKeyDictionary[Element, tuple[tuple[int, int], IntArray, IntArray]]:
+        return weakref.WeakKeyDictionary()
+
+    def _element_candidates(self, structure: Structure, element: int, in_grid: bool) -> tuple[IntArray, IntArray]:
+        """Element ``element`` as a support: the ``[C]`` sorted local indices (within the inner five
+        dimensions) of its candidate placements and, for each, the ``[C, w]`` flat indices into
+        ``structure.occupancy()`` of the cells it covers.  With ``in_grid`` only the candidates that
+        lie inside the grid (a static property of the element: the collision operator's bounds test)."""
+        e = structure.elements[element]
+        if not in_grid:
+            return _support_table(self, self.support_type(structure, element), structure.height).local, _NO_CELLS
+        grid = (structure.width, structure.height)
+        hit = self._candidates.get(e)
+        if hit is None or hit[0] != grid:
+            t = _support_table(self, self.support_type(structure, element), structure.height)
+            dx, dy = e.offset
+            w, h = grid
+            inside = (t.x_min + dx >= 0) & (t.x_max + dx < w) & (t.y_min + dy >= 0) & (t.y_max + dy < h)
+            local, flat = t.local[inside], t.flat[inside] + 2 * (dx * h + dy)
+            local.setflags(write=False)
+            flat.setflags(write=False)
+            hit = (grid, local, flat)
+            self._candidates[e] = hit
+        return hit[1], hit[2]
 
     def decode(self, structure: Structure, action: int, start_ground: int, robot: int | None = None) -> Decoded:
         """The meaning of flat index ``action`` in ``structure`` (no validity check).
@@ -192,7 +254,14 @@ class ActionSet:
         Args:
             robot: the acting robot for the per-robot set (which has no robot dimension).
         """
-        parts = [int(v) for v in np.unravel_index(int(action), self.dims)]
+        rest = int(action)
+        if not 0 <= rest < self.n:
+            raise ValueError(f"index {rest} is out of bounds for an action set of size {self.n}")
+        parts = []
+        for size in reversed(self.dims):  # np.unravel_index, without its per-call overhead
+            rest, v = divmod(rest, size)
+            parts.append(v)
+        parts.reverse()
         r = robot if self.per_robot else parts.pop(0)
         if r is None:
             raise ValueError("decode of a per-robot action needs the robot")
@@ -227,3 +296,34 @@ def _local_table(aset: ActionSet, u: int) -> tuple[IntArray, IntArray, IntArray]
         ).astype(np.int64)
         cache[u] = (local, table.delta, table.cells)
     return cache[u]  # type: ignore[no-any-return]
+
+
+@dataclass(frozen=True)
+class _SupportTable:
+    """Support type ``u``'s candidates sorted by local index, for a grid of height ``h``: ``local``
+    ``[C]``; ``flat`` ``[C, w]`` the covered cells as flat indices into a ``[W, H, 2]`` occupancy for a
+    support at offset (0, 0) (add ``2 (dx h + dy)`` for offset ``(dx, dy)``); the covered cells' extent
+    ``x_min``, ``x_max``, ``y_min``, ``y_max`` ``[C]`` relative to the support's offset."""
+
+    local: IntArray
+    flat: IntArray
+    x_min: IntArray
+    x_max: IntArray
+    y_min: IntArray
+    y_max: IntArray
+
+
+def _support_table(aset: ActionSet, u: int, height: int) -> _SupportTable:
+    cache = aset.__dict__.setdefault("_support_tables", {})
+    key = (u, height)
+    if key not in cache:
+        local, _, cells = _local_table(aset, u)
+        order = np.argsort(local, kind="stable")
+        c = cells[order]
+        x, y, r = c[..., 0], c[..., 1], c[..., 2]
+        table = _SupportTable(local[order], (x * height + y) * 2 + r, x.min(axis=-1), x.max(axis=-1),
+                              y.min(axis=-1), y.max(axis=-1))
+        for f in dataclasses.fields(table):
+            getattr(table, f.name).setflags(write=False)
+        cache[key] = table
+    return cache[key]  # type: ignore[no-any-return]

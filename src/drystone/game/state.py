@@ -90,16 +90,38 @@ def decoded_action(structure: Structure, aset: ActionSet, d: Decoded) -> Action:
     return Action.place(d.robot, shape, offset)
 
 
+def is_legal(legal: np.ndarray, index: int) -> bool:
+    """Whether ``index`` is one of ``legal``, the sorted flat indices of :meth:`ActionSet.legal
+    <drystone.game.actions.ActionSet.legal>` (a binary search)."""
+    at = int(np.searchsorted(legal, index))
+    return at < len(legal) and int(legal[at]) == index
+
+
 def to_action(
-    state: BuildState, aset: ActionSet, index: int, mask: np.ndarray, robot: int | None = None
+    state: BuildState, aset: ActionSet, index: int, mask: np.ndarray | None = None, robot: int | None = None,
+    *, legal: np.ndarray | None = None,
 ) -> Action | None:
     """The action of flat index ``index`` in ``state``, or ``None`` when it is illegal: outside the set,
-    not in ``mask``, for another robot than the one to act, or naming sides that do not exist.
+    not in ``mask`` (or not in ``legal``), for another robot than the one to act, or naming sides that
+    do not exist.
 
     Args:
+        mask: ``[n]`` the legal actions as a mask; or, instead,
+        legal: ``[m]`` the legal actions as sorted flat indices (:meth:`ActionSet.legal
+            <drystone.game.actions.ActionSet.legal>`).
         robot: the acting robot (the per-robot set has no robot dimension; default ``state.robot``).
+
+    Raises:
+        ValueError: neither ``mask`` nor ``legal`` given.
     """
-    if not (0 <= index < aset.n) or not mask[index]:
+    if not (0 <= index < aset.n):
+        return None
+    if mask is not None:
+        if not mask[index]:
+            return None
+    elif legal is None:
+        raise ValueError("to_action needs the legal actions: a mask or the sorted legal indices")
+    elif not is_legal(legal, index):
         return None
     acting = state.robot if robot is None else robot
     d = aset.decode(state.structure, index, state.task.start_ground, robot=acting if aset.per_robot else None)
@@ -111,13 +133,17 @@ def to_action(
         return None
 
 
-def sequential_step(state: BuildState, aset: ActionSet, index: int, mask: np.ndarray, stands: Stands) -> Transition:
-    """One flat action of the centralized game by ``state.robot``: an illegal one is a failure
-    (event ``illegal``, nothing changes); a legal one is :func:`drystone.game.rules.apply`."""
-    action = to_action(state, aset, int(index), mask)
+def sequential_step(
+    state: BuildState, aset: ActionSet, index: int, mask: np.ndarray | None, stands: Stands,
+    *, legal: np.ndarray | None = None,
+) -> Transition:
+    """One flat action of the centralized game by ``state.robot``: an illegal one (not in ``mask``, or
+    not in the sorted indices ``legal``) is a failure (event ``illegal``, nothing changes); a legal one
+    is :func:`drystone.game.rules.apply`."""
+    action = to_action(state, aset, int(index), mask, legal=legal)
     if action is None:
         return Transition(Action.stay(state.robot), "illegal", state.structure)
     return apply(state.structure, action, stands)
 
 
-__all__ = ["BuildState", "decoded_action", "next_robot", "sequential_step", "task_from_options", "to_action"]
+__all__ = ["BuildState", "decoded_action", "is_legal", "next_robot", "sequential_step", "task_from_options", "to_action"]

@@ -3,7 +3,8 @@ one gap of a named setup planned end to end, and what a plan becomes (environmen
 ``drystone.episode/1`` file).
 
 The portfolio tries, in order, beam searches with a few heuristic weightings and growing beams, then
-MCTS, each with the time that is left; the first plan wins.  Everything is deterministic for a seed.
+MCTS, each with the time that is left; the first plan wins.  Its first beam search backtracks out of
+dead ends (:class:`~drystone.plan.search.BeamSearch`), so it rarely needs the others.  Everything is deterministic for a seed.
 Searches are looked up by name in :data:`drystone.plan.registry.SEARCHES`.
 """
 
@@ -109,6 +110,16 @@ def plan(
             return PlanResult(result, tuple(attempts), time.perf_counter() - t0)
         attempts.append(result)
     return PlanResult(None, tuple(attempts), time.perf_counter() - t0)
+
+
+def plan_moves(start: Structure, shapes: Sequence[Shape], mode: Mode, start_ground: int, budget: float,
+               seed: int, algorithm: Algorithm, max_blocks: int, robot: int) -> tuple[tuple[Move, ...] | None, int, float]:
+    """:func:`plan` reduced to what crosses a process boundary cheaply: ``(moves or None, LP solves,
+    seconds)`` (e.g. for a pool of worker processes labelling states in parallel)."""
+    t0 = time.perf_counter()
+    result = plan(start, shapes, mode, start_ground, budget, seed, algorithm, max_blocks, robot=robot)
+    moves = result.plan.moves if result.plan is not None else None
+    return moves, result.lp_solves, time.perf_counter() - t0
 
 
 # ------------------------------------------------------------------------------- one gap of a setup
@@ -249,4 +260,4 @@ def plan_actions(found: Plan, env: Any) -> list[int]:
 
 
 __all__ = ["PORTFOLIO", "Algorithm", "GapPlan", "PlanResult", "check_gaps",
-           "move_action", "plan", "plan_actions", "plan_episode", "plan_gap"]
+           "move_action", "plan", "plan_actions", "plan_episode", "plan_gap", "plan_moves"]

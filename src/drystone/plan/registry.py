@@ -10,7 +10,8 @@ kept (:attr:`drystone.plan.PlanResult.attempts`).
 
 Registered (:data:`SEARCHES`, in this order):
 
-* ``"portfolio"`` — the beam searches of :data:`PORTFOLIO` in order, then MCTS (with the hooks);
+* ``"portfolio"`` — the first two beam searches of :data:`PORTFOLIO` side by side, then the others in
+  order, then MCTS (with the hooks);
 * ``"beam"`` — the first :data:`PORTFOLIO` beam search only;
 * ``"mcts"`` — MCTS with the first portfolio heuristic and the policy hooks.
 
@@ -37,7 +38,7 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 from drystone.plan.mcts import MCTS
-from drystone.plan.search import BeamSearch, Child, Heuristic, Mode, Move, Plan, SearchStats
+from drystone.plan.search import BeamSearch, Child, Heuristic, Interleaved, Mode, Move, Plan, SearchStats
 from drystone.sim.physics import StaticsSolver
 from drystone.sim.shapes import Shape
 from drystone.sim.structure import Structure
@@ -56,15 +57,25 @@ GUIDED_CHILDREN = 2
 """Children per node of an MCTS whose candidates a policy orders (``rank``): the policy's choice is
 nearly always among its first three, so fewer children cost fewer LP solves (the heuristic MCTS keeps 6)."""
 
-PORTFOLIO: tuple[tuple[Heuristic, int, int], ...] = (
-    (Heuristic(dstar=1.0, force=0.3, sides=0.3, height=-0.6), 24, 6),
-    (Heuristic(dstar=1.0, force=0.0, sides=0.2, height=-0.3), 24, 6),
-    (Heuristic(dstar=0.5, force=0.3, sides=0.2, height=-0.5), 24, 6),
-    (Heuristic(dstar=1.0, force=0.5, sides=0.05, height=0.05), 64, 12),
-    (Heuristic(dstar=1.0, force=0.3, sides=0.3, height=-0.6), 96, 12),
-    (Heuristic(dstar=0.7, force=0.3, sides=0.3, height=-0.9), 96, 12),
+PORTFOLIO: tuple[tuple[Heuristic, int, int, int], ...] = (
+    (Heuristic(dstar=1.0, force=0.3, sides=0.3, height=-0.6), 24, 6, 64),
+    (Heuristic(dstar=1.0, force=0.0, sides=0.2, height=-0.3), 24, 6, 64),
+    (Heuristic(dstar=0.5, force=0.3, sides=0.2, height=-0.5), 24, 6, 0),
+    (Heuristic(dstar=1.0, force=0.5, sides=0.05, height=0.05), 64, 12, 0),
+    (Heuristic(dstar=1.0, force=0.3, sides=0.3, height=-0.6), 96, 12, 0),
+    (Heuristic(dstar=0.7, force=0.3, sides=0.3, height=-0.9), 96, 12, 0),
 )
-"""(heuristic, beam width, children per node) tried in order by the portfolio."""
+"""(heuristic, beam width, children per node, backtracks) of the portfolio's beam searches.
+
+The first two run side by side (:data:`INTERLEAVED_SHARES`), the first plan winning; the rest are
+tried in order after them.  The first two backtrack out of dead ends (an arch that joins the grounds
+but cannot stand without robots) instead of giving up: together they bridge every gap of exp 5.3
+(1–19), exp 5.1 (1–10) and exp 5.2 (1–7); the others are fallbacks for other tasks."""
+
+INTERLEAVED_SHARES: tuple[float, ...] = (2.0, 1.0)
+"""LP-solve shares of the portfolio's first beam searches, run side by side (:class:`~drystone.plan.search.Interleaved`):
+the first weighting is the better one on most gaps; the second finds much shorter bridges where the
+first takes a long way round (exp 5.2 gap 3: 5 blocks instead of 15; exp 5.3 gap 10: 8 instead of 10)."""
 
 
 @runtime_checkable
@@ -174,15 +185,19 @@ def mcts(problem: SearchProblem) -> MCTS:
 
 
 def portfolio(problem: SearchProblem) -> Iterator[Searcher]:
-    """``"portfolio"``: every :data:`PORTFOLIO` beam search in order, then :func:`mcts`."""
-    yield from _portfolio_beams(problem)
+    """``"portfolio"``: the first :data:`PORTFOLIO` beam searches side by side
+    (:data:`INTERLEAVED_SHARES`), then the others in order, then :func:`mcts`."""
+    beams = list(_portfolio_beams(problem))
+    k = len(INTERLEAVED_SHARES)
+    yield Interleaved(beams[:k], INTERLEAVED_SHARES)
+    yield from beams[k:]
     yield mcts(problem)
 
 
 def _portfolio_beams(problem: SearchProblem) -> Iterator[BeamSearch]:
-    for heuristic, width, children in PORTFOLIO:
+    for heuristic, width, children, backtracks in PORTFOLIO:
         yield BeamSearch(problem.shapes, problem.mode, width, children, problem.max_blocks, heuristic, problem.seed,
-                         problem.start_ground)
+                         problem.start_ground, backtracks)
 
 
 register_search("portfolio", portfolio)
@@ -190,5 +205,5 @@ register_search("beam", beam)
 register_search("mcts", mcts)
 
 
-__all__ = ["GUIDED_CHILDREN", "PORTFOLIO", "SEARCHES", "Prior", "Rank", "SearchFactory", "SearchProblem", "Searcher", "Value", "get_search",
+__all__ = ["GUIDED_CHILDREN", "INTERLEAVED_SHARES", "PORTFOLIO", "SEARCHES", "Prior", "Rank", "SearchFactory", "SearchProblem", "Searcher", "Value", "get_search",
            "register_search", "searchers"]

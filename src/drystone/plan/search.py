@@ -35,14 +35,14 @@ from __future__ import annotations
 import heapq
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
 from drystone.game.rules import Transition, apply, let_go
-from drystone.sim.actions import feasible_placements
+from drystone.sim.actions import FeasiblePlacements, feasible_placements
 from drystone.sim.episode import Action
 from drystone.sim.physics import StaticsSolver
 from drystone.sim.shapes import Shape
@@ -102,6 +102,7 @@ class SearchStats:
         best_dstar: smallest free-air distance between the grounds reached.
         max_robot_force: largest robot force any viable node needed (how hard the robots worked).
         merged: children dropped because their transposition key was already known.
+        backtracks: dead ends after which a beam search went back to an earlier level.
     """
 
     solved: bool
@@ -113,6 +114,7 @@ class SearchStats:
     best_dstar: float
     max_robot_force: float
     merged: int
+    backtracks: int = 0
 
 
 @dataclass(frozen=True)
@@ -229,24 +231,17 @@ class Expander:
             return [len(s.elements) - 1] if s.n_blocks else [self.start_ground % s.n_grounds]
         return list(range(len(s.elements)))
 
-    def children(
-        self, s: Structure, robot: int, limit: int, seen: set[tuple[object, ...]] | None = None
-    ) -> list[Child]:
-        """Up to ``limit`` viable children, best heuristic first; a finishing child ends the list.
-
-        ``seen`` (a transposition table) is updated: a child whose key is in it is skipped.
-        """
+    def candidates(self, s: Structure, robot: int) -> Candidates | None:
+        """Every placement robot ``robot`` could make in ``s`` after letting go, with the cheap part of
+        the heuristic from previews (no child is built, no LP); ``None`` when the release fails or
+        nothing fits.  Candidates are ordered by the heuristic, or by ``rank`` when it is set."""
         h = self.heuristic
-        n_robots = len(s.holds)
-        fx, fy = s.physics.robot_max_force
-        force_limit = max(min(fx, fy), 1e-9)
         released, ok = let_go(s, [robot], self.stands)
         if not ok:
-            return []
+            return None
         fp = feasible_placements(released, self.shapes, self.supports(released))
         if len(fp) == 0:
-            return []
-        # the cheap heuristic from previews (no structure is built, no LP)
+            return None
         offsets = [(int(fp.offset[q, 0]), int(fp.offset[q, 1])) for q in range(len(fp))]
         previews = [released.preview(self.shapes[int(fp.shape[q])], offsets[q]) for q in range(len(fp))]
         dstars = np.array([float(p.dstar.max()) if len(p.dstar) > 1 else 0.0 for p in previews])
@@ -254,51 +249,177 @@ class Expander:
             [h.cheap(d, int(p.n_sides.sum()), float(p.centroid[1])) for d, p in zip(dstars, previews)]
         )
         cheap += 1e-6 * self._rng.random(len(cheap))
-        nxt = (robot + 1) % n_robots
-        out: list[Child] = []
         order = np.argsort(cheap, kind="stable")
         if self.rank is not None:  # the policy's order; the heuristic breaks ties
-            candidates = [Move(robot, int(fp.shape[q]), offsets[q], int(fp.support[q]), int(fp.k[q]),
-                               int(fp.support_side[q]), int(fp.new_side[q])) for q in range(len(fp))]
-            scores = np.asarray(self.rank(s, robot, candidates), dtype=np.float64)
+            moves = [Move(robot, int(fp.shape[q]), offsets[q], int(fp.support[q]), int(fp.k[q]),
+                          int(fp.support_side[q]), int(fp.new_side[q])) for q in range(len(fp))]
+            scores = np.asarray(self.rank(s, robot, moves), dtype=np.float64)
             order = np.lexsort((cheap, -scores))
-        for q in order.tolist():
-            if seen is not None:
-                # the key needs only the blocks and holds: compute it before building the child
-                key = self._child_key(released, robot, nxt, int(fp.shape[q]), offsets[q])
-                if key in seen:
-                    self.merged += 1
-                    continue
-                seen.add(key)
-            t = self._place(released, Action.place(robot, self.shapes[int(fp.shape[q])], offsets[q]))
-            if t.placed is None:
+        connects = np.array([p.connected for p in previews], dtype=bool)
+        return Candidates(released, robot, (robot + 1) % len(s.holds), fp, offsets, dstars, cheap, order, connects)
+
+    def evaluate(self, c: Candidates, q: int, seen: set[tuple[object, ...]] | None = None) -> Child | None:
+        """Candidate ``q`` of ``c`` built and checked: the :class:`Child` (``finished`` set when it
+        completes the bridge), or ``None`` when it is a known transposition, does not fit, or will not
+        stand when the next robot lets go (one LP, whose robot force enters the score).
+
+        ``seen`` (a transposition table) is updated with the candidate's key.
+        """
+        fp, robot, nxt = c.placements, c.robot, c.next_robot
+        if seen is not None:
+            # the key needs only the blocks and holds: compute it before building the child
+            key = self._child_key(c.released, robot, nxt, int(fp.shape[q]), c.offsets[q])
+            if key in seen:
+                self.merged += 1
+                return None
+            seen.add(key)
+        t = self._place(c.released, Action.place(robot, self.shapes[int(fp.shape[q])], c.offsets[q]))
+        if t.placed is None:
+            return None
+        child = t.placed.structure
+        move = Move(
+            robot, int(fp.shape[q]), c.offsets[q],
+            int(fp.support[q]), int(fp.k[q]), int(fp.support_side[q]), int(fp.new_side[q]),
+        )
+        self.generated += 1
+        self.best_dstar = min(self.best_dstar, float(c.dstars[q]))
+        if t.success:
+            return Child(child, nxt, move, float(c.cheap[q]), t.structure)
+        # pruning: will it stand when the next robot lets go (only the new block held)?
+        after = child.release(nxt) if child.holds[nxt] >= 0 else child
+        res = after.stability(self.solver, forces=True)
+        self._remember(self._state_key(after), res.stable)
+        if not res.stable:
+            return None
+        fx, fy = child.physics.robot_max_force
+        force_limit = max(min(fx, fy), 1e-9)
+        force = max(abs(v) for v in res.robot_force(robot)) / force_limit
+        self.max_force = max(self.max_force, force * force_limit)
+        return Child(child, nxt, move, float(c.cheap[q]) + self.heuristic.force * force)
+
+    def children(
+        self, s: Structure, robot: int, limit: int, seen: set[tuple[object, ...]] | None = None
+    ) -> list[Child]:
+        """Up to ``limit`` viable children, best heuristic first; a finishing child ends the list.
+
+        ``seen`` (a transposition table) is updated: a child whose key is in it is skipped.
+        """
+        c = self.candidates(s, robot)
+        if c is None:
+            return []
+        out: list[Child] = []
+        for q in c.order.tolist():
+            child = self.evaluate(c, q, seen)
+            if child is None:
                 continue
-            child = t.placed.structure
-            move = Move(
-                robot, int(fp.shape[q]), offsets[q],
-                int(fp.support[q]), int(fp.k[q]), int(fp.support_side[q]), int(fp.new_side[q]),
-            )
-            self.generated += 1
-            self.best_dstar = min(self.best_dstar, float(dstars[q]))
-            if t.success:
-                return [Child(child, nxt, move, float(cheap[q]), t.structure)]
-            # pruning: will it stand when the next robot lets go (only the new block held)?
-            after = child.release(nxt) if child.holds[nxt] >= 0 else child
-            res = after.stability(self.solver, forces=True)
-            self._remember(self._state_key(after), res.stable)
-            if not res.stable:
-                continue
-            force = max(abs(v) for v in res.robot_force(robot)) / force_limit
-            self.max_force = max(self.max_force, force * force_limit)
-            out.append(Child(child, nxt, move, float(cheap[q]) + h.force * force))
+            if child.finished is not None:
+                return [child]
+            out.append(child)
             if len(out) >= limit:
                 break
         return out
 
 
+@dataclass(frozen=True)
+class Candidates:
+    """The placements open to one state (:meth:`Expander.candidates`), before any is built.
+
+    Attributes:
+        released: the state after the acting robot let go (it stands).
+        robot, next_robot: the acting robot and the one to act after it.
+        placements: the fitting placements (``n`` of them).
+        offsets: ``n`` offsets as int pairs.
+        dstars: ``[n]`` largest ``d*`` between grounds after each placement (side lengths).
+        cheap: ``[n]`` the heuristic's cheap part (a lower bound of the full score: the force term is
+            never negative).
+        order: ``[n]`` the order to try them in.
+        connects: ``[n]`` the placement joins every ground (only these can finish the bridge).
+    """
+
+    released: Structure
+    robot: int
+    next_robot: int
+    placements: FeasiblePlacements
+    offsets: list[tuple[int, int]]
+    dstars: np.ndarray
+    cheap: np.ndarray
+    order: np.ndarray
+    connects: np.ndarray
+
+
+class _Level:
+    """The children of one beam level as a lazy stream in heuristic order (best first).
+
+    Every child's score is at least the cheap part of its candidate's (the force term is never
+    negative), so candidates of all the level's nodes are built and LP-checked in one cheap-first
+    order and a checked child is handed out once no unchecked candidate could beat it: the first
+    ``beam_width`` handed out are the ``beam_width`` best children — what a beam search keeps —
+    without checking the rest.  Each node gives at most ``children_per_node`` children.  Asking for
+    more later (backtracking) goes on where the stream stopped.
+    """
+
+    def __init__(self, ex: Expander, expanded: list[tuple[_Node, Candidates]], depth: int, per_node: int,
+                 seen: set[tuple[object, ...]]) -> None:
+        self.ex, self.expanded, self.depth, self.per_node, self.seen = ex, expanded, depth, per_node, seen
+        self.kept = [0] * len(expanded)
+        self.pending: list[tuple[float, int, int, _Node]] = []  # heap by (score, node, position)
+        queue = [(float(c.cheap[q]), ni, pos) for ni, (_, c) in enumerate(expanded)
+                 for pos, q in enumerate(c.order.tolist()) if not c.connects[q]]
+        queue.sort()
+        self.queue = queue
+        self.at = 0
+
+    def finishers(self, over: Callable[[], bool]) -> Plan | None:
+        """Check every placement that joins the grounds first (only these can finish the bridge): the
+        first that stands without robots is returned as the moves and structure of a plan."""
+        for ni, (node, c) in enumerate(self.expanded):
+            for pos, q in enumerate(c.order.tolist()):
+                if not c.connects[q] or over():
+                    continue
+                child = self.ex.evaluate(c, q, self.seen)
+                if child is None:
+                    continue
+                if child.finished is not None:
+                    return Plan((*node.moves, child.move), child.finished, _NO_STATS)
+                self._keep(child, ni, pos, node)
+        return None
+
+    def _keep(self, child: Child, ni: int, pos: int, node: _Node) -> None:
+        self.kept[ni] += 1
+        heapq.heappush(self.pending, (child.score, ni, pos, _Node(
+            child.structure, child.robot, self.depth + 1, (*node.moves, child.move), child.score)))
+
+    def take(self, n: int, over: Callable[[], bool]) -> list[_Node]:
+        """The next ``n`` children in score order (fewer when the level runs out or time is up)."""
+        out: list[_Node] = []
+        while len(out) < n:
+            if self.pending and (self.at >= len(self.queue) or self.pending[0][0] <= self.queue[self.at][0]):
+                out.append(heapq.heappop(self.pending)[3])
+                continue
+            if self.at >= len(self.queue) or over():
+                break
+            _, ni, pos = self.queue[self.at]
+            self.at += 1
+            if self.kept[ni] >= self.per_node:
+                continue
+            node, c = self.expanded[ni]
+            child = self.ex.evaluate(c, int(c.order[pos]), self.seen)
+            if child is not None:
+                self._keep(child, ni, pos, node)
+        return out
+
+
+_NO_STATS = SearchStats(True, 0, 0, 0, 0.0, None, 0.0, 0.0, 0)
+
+
 @dataclass
 class BeamSearch:
     """Beam search over constructions (see the module docstring).
+
+    Each level's children are checked lazily, best first (:class:`_Level`): a child that cannot be
+    among the ``beam_width`` best is never built.  When a level has no viable child left the search
+    backtracks (up to ``backtracks`` times): the deepest earlier level hands out its next
+    ``beam_width`` children (the ones the beam dropped) and the search goes on from them.
 
     Args:
         shapes: the block types.
@@ -309,6 +430,8 @@ class BeamSearch:
         heuristic: weights of the heuristic.
         seed: tie-breaking jitter (the search is deterministic for a given seed).
         start_ground: the ground the first block goes on in "last" mode.
+        backtracks: how many times a dead end may send the search back to an earlier level (0: a
+            plain beam search, which fails at its first dead end).
     """
 
     shapes: Sequence[Shape]
@@ -319,6 +442,7 @@ class BeamSearch:
     heuristic: Heuristic = field(default_factory=Heuristic)
     seed: int = 0
     start_ground: int = -1
+    backtracks: int = 0
 
     def search(
         self, start: Structure, time_budget: float = 60.0, node_budget: int = 100_000,
@@ -327,6 +451,19 @@ class BeamSearch:
         """Search from ``start`` — the empty task or any state of an episode, blocks and holds included —
         with robot ``robot`` to act; a :class:`Plan` (at most ``max_blocks`` more blocks), or the stats
         of a failure."""
+        steps = self.steps(start, time_budget, node_budget, solver, robot)
+        while True:
+            try:
+                next(steps)
+            except StopIteration as done:
+                return done.value  # type: ignore[no-any-return]
+
+    def steps(
+        self, start: Structure, time_budget: float = 60.0, node_budget: int = 100_000,
+        solver: StaticsSolver | None = None, robot: int = 0,
+    ) -> Generator[None, None, Plan | SearchStats]:
+        """:meth:`search` one beam level at a time: the generator yields after every level and returns
+        the search's result (how :class:`Interleaved` runs several searches side by side)."""
         solver = solver or StaticsSolver()
         lp0 = solver.solves
         t0 = time.perf_counter()
@@ -334,30 +471,98 @@ class BeamSearch:
                       self.seed, solver)
         ex.best_dstar = float(start.dstar.max()) if start.n_grounds > 1 else 0.0
         seen: set[tuple[object, ...]] = {ex.key(start, robot)}
-        beam = [_Node(start, robot, 0, (), 0.0)]
         nodes = 0
 
         def stats(solved: bool, at: float | None) -> SearchStats:
             return SearchStats(solved, nodes, ex.generated, solver.solves - lp0, time.perf_counter() - t0, at,
-                               0.0 if solved else ex.best_dstar, ex.max_force, ex.merged)
+                               0.0 if solved else ex.best_dstar, ex.max_force, ex.merged, backtracks)
 
-        for depth in range(self.max_blocks):
-            children: list[tuple[float, int, _Node]] = []
-            for node in beam:
-                if time.perf_counter() - t0 > time_budget or nodes >= node_budget:
-                    break
-                nodes += 1
-                for c in ex.children(node.structure, node.robot, self.children_per_node, seen):
-                    moves = (*node.moves, c.move)
-                    if c.finished is not None:
-                        return Plan(moves, c.finished, stats(True, time.perf_counter() - t0))
-                    children.append((c.score, len(children), _Node(c.structure, c.robot, depth + 1, moves, c.score)))
-            if not children:
-                break
-            beam = [c[2] for c in heapq.nsmallest(self.beam_width, children, key=lambda c: (c[0], c[1]))]
-            if time.perf_counter() - t0 > time_budget or nodes >= node_budget:
-                break
-        return stats(False, None)
+        def over() -> bool:
+            return time.perf_counter() - t0 > time_budget or nodes >= node_budget
+
+        backtracks = 0
+        levels: list[_Level] = []
+        beam = [_Node(start, robot, 0, (), 0.0)]
+        while True:
+            depth = len(levels)
+            expanded: list[tuple[_Node, Candidates]] = []
+            if depth < self.max_blocks:
+                for node in beam:
+                    if over():
+                        break
+                    nodes += 1
+                    c = ex.candidates(node.structure, node.robot)
+                    if c is not None:
+                        expanded.append((node, c))
+            level = _Level(ex, expanded, depth, self.children_per_node, seen)
+            found = level.finishers(over)
+            if found is not None:
+                return Plan(found.moves, found.structure, stats(True, time.perf_counter() - t0))
+            levels.append(level)
+            beam = level.take(self.beam_width, over)
+            while not beam and not over() and backtracks < self.backtracks and len(levels) > 1:
+                levels.pop()  # a dead end: the next children of the level above
+                backtracks += 1
+                beam = levels[-1].take(self.beam_width, over)
+            if not beam or over():
+                return stats(False, None)
+            yield
+
+
+@dataclass
+class Interleaved:
+    """Beam searches run side by side, one level at a time, the first plan winning: each next level
+    goes to the search that has used the fewest LP solves relative to its ``share`` (so with shares
+    2 and 1 the first search gets two thirds of the solves while both run).  A weighting that needs
+    few solves on a task wins there, without the others' dead ends being paid for in full first.
+
+    Each search keeps its own LP solver (the first uses the one given); the result's stats add up
+    every search's effort.
+    """
+
+    searches: Sequence[BeamSearch]
+    shares: Sequence[float] = ()
+
+    def search(
+        self, start: Structure, time_budget: float = 60.0, *, solver: StaticsSolver | None = None,
+        robot: int = 0,
+    ) -> Plan | SearchStats:
+        """The first plan of any of the searches within ``time_budget`` seconds, or the stats of all."""
+        n = len(self.searches)
+        shares = list(self.shares) or [1.0] * n
+        solvers = [solver or StaticsSolver()] + [StaticsSolver() for _ in range(n - 1)]
+        start_solves = [sv.solves for sv in solvers]
+        t0 = time.perf_counter()
+        live = {i: self.searches[i].steps(start, time_budget, solver=solvers[i], robot=robot) for i in range(n)}
+        ended: dict[int, SearchStats] = {}
+        while live:
+            i = min(live, key=lambda j: ((solvers[j].solves - start_solves[j]) / shares[j], j))
+            try:
+                next(live[i])
+                continue
+            except StopIteration as done:
+                result = done.value
+            del live[i]
+            if isinstance(result, Plan):
+                for j, g in live.items():  # the others stop where they are; their effort counts
+                    g.close()
+                    ended[j] = self._partial(solvers[j].solves - start_solves[j], t0)
+                return Plan(result.moves, result.structure, self._total([result.stats, *ended.values()], True, t0))
+            ended[i] = result
+        return self._total(list(ended.values()), False, t0)
+
+    @staticmethod
+    def _partial(lp: int, t0: float) -> SearchStats:
+        return SearchStats(False, 0, 0, lp, time.perf_counter() - t0, None, math.inf, 0.0, 0)
+
+    @staticmethod
+    def _total(parts: list[SearchStats], solved: bool, t0: float) -> SearchStats:
+        seconds = time.perf_counter() - t0
+        return SearchStats(
+            solved, sum(p.nodes for p in parts), sum(p.generated for p in parts), sum(p.lp_solves for p in parts),
+            seconds, seconds if solved else None, 0.0 if solved else min(p.best_dstar for p in parts),
+            max(p.max_robot_force for p in parts), sum(p.merged for p in parts), sum(p.backtracks for p in parts),
+        )
 
 
 def plan_gap_stats_line(stats: SearchStats) -> str:
@@ -365,9 +570,9 @@ def plan_gap_stats_line(stats: SearchStats) -> str:
     sol = f"{stats.seconds_to_solution:.2f} s" if stats.seconds_to_solution is not None else "-"
     return (
         f"solved={stats.solved} nodes={stats.nodes} generated={stats.generated} lp={stats.lp_solves} "
-        f"merged={stats.merged} time={stats.seconds:.2f}s first={sol} best_d*={stats.best_dstar:.2f} "
+        f"merged={stats.merged} backtracks={stats.backtracks} time={stats.seconds:.2f}s first={sol} best_d*={stats.best_dstar:.2f} "
         f"max_force={stats.max_robot_force:.1f}"
     )
 
 
-__all__ = ["BeamSearch", "Child", "Expander", "Heuristic", "Move", "Plan", "SearchStats"]
+__all__ = ["BeamSearch", "Candidates", "Child", "Expander", "Heuristic", "Interleaved", "Move", "Plan", "SearchStats"]

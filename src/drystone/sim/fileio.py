@@ -24,11 +24,11 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
-from drystone.sim import lattice
 from drystone.sim.physics import MAX_ROBOTS, Physics, StaticsSolver, Status
-from drystone.sim.shapes import BLOCK_NAMES, Shape, ShapeError, catalogue, make_shape, match_translation
+from drystone.sim.shapes import BLOCK_NAMES, Shape, ShapeError, catalogue, make_shape
 from drystone.sim.structure import Structure
 from drystone.sim.types import Cell
 
@@ -92,17 +92,61 @@ def _cells(v: object, where: str) -> tuple[Cell, ...]:
     if not isinstance(v, list) or not v:
         raise StructureFileError(f"{where}: 'cells' must be a non-empty list of [x, y, r] triples")
     out: list[Cell] = []
+    lo, hi = -MAX_COORD, MAX_COORD
     for c in v:
-        if not (isinstance(c, list) and len(c) == 3 and all(_is_int(a) for a in c)):
-            raise StructureFileError(f"{where}: cell {json.dumps(c)} is not an [x, y, r] integer triple")
-        if abs(c[0]) > MAX_COORD or abs(c[1]) > MAX_COORD:
-            raise StructureFileError(f"{where}: cell {json.dumps(c)} is too far out (|x|, |y| <= {MAX_COORD})")
-        if c[2] not in (0, 1):
-            raise StructureFileError(f"{where}: cell {json.dumps(c)} has r={c[2]}; r must be 0 (up) or 1 (down)")
-        out.append((c[0], c[1], c[2]))
+        # fast path: what json.loads gives for a valid cell; anything else is checked (and named) below
+        if type(c) is list and len(c) == 3:
+            x, y, r = c
+            if type(x) is int and type(y) is int and type(r) is int and lo <= x <= hi and lo <= y <= hi and (
+                r == 0 or r == 1
+            ):
+                out.append((x, y, r))
+                continue
+        out.append(_cell(c, where))
     if len(set(out)) != len(out):
         raise StructureFileError(f"{where}: a cell is listed twice")
     return tuple(out)
+
+
+def _cell(c: object, where: str) -> Cell:
+    """One cell, validated (raises StructureFileError naming the problem)."""
+    if not (isinstance(c, list) and len(c) == 3 and all(_is_int(a) for a in c)):
+        raise StructureFileError(f"{where}: cell {json.dumps(c)} is not an [x, y, r] integer triple")
+    if abs(c[0]) > MAX_COORD or abs(c[1]) > MAX_COORD:
+        raise StructureFileError(f"{where}: cell {json.dumps(c)} is too far out (|x|, |y| <= {MAX_COORD})")
+    if c[2] not in (0, 1):
+        raise StructureFileError(f"{where}: cell {json.dumps(c)} has r={c[2]}; r must be 0 (up) or 1 (down)")
+    return (c[0], c[1], c[2])
+
+
+@lru_cache(maxsize=64)
+def _catalogue_cells(name: str) -> tuple[Cell, ...]:
+    """The cells of catalogue shape ``name`` relative to its anchor, sorted."""
+    return tuple(sorted((int(x), int(y), int(r)) for x, y, r in catalogue(name).cells.tolist()))
+
+
+@lru_cache(maxsize=4096)
+def _custom_shape(cells: tuple[Cell, ...]) -> Shape:
+    """The (cached) custom shape of ``cells`` given relative to their first cell."""
+    return make_shape(cells)
+
+
+def _translation(name: str, cells: tuple[Cell, ...]) -> tuple[int, int] | None:
+    """``match_translation(catalogue(name), cells)``: the offset that moves the catalogue shape onto
+    exactly ``cells`` (any order), or None.  A translation keeps the lexicographic order of cells, so
+    the smallest cell of ``cells`` must be the image of the shape's smallest cell."""
+    rel = _catalogue_cells(name)
+    if len(cells) != len(rel):
+        return None
+    ordered = sorted(cells)
+    mx, my, mr = ordered[0]
+    ax, ay, ar = rel[0]
+    if mr != ar:
+        return None
+    dx, dy = mx - ax, my - ay
+    if any(c != (x + dx, y + dy, r) for c, (x, y, r) in zip(ordered, rel)):
+        return None
+    return dx, dy
 
 
 def block_shape(cells: tuple[Cell, ...], name: object, where: str) -> tuple[Shape, tuple[int, int]]:
@@ -113,18 +157,19 @@ def block_shape(cells: tuple[Cell, ...], name: object, where: str) -> tuple[Shap
             edge-connected (the message starts with ``where``).
     """
     if name is None:
+        x0, y0 = cells[0][0], cells[0][1]
         try:
-            shape = make_shape(cells)
+            shape = _custom_shape(tuple((x - x0, y - y0, r) for x, y, r in cells))
         except ShapeError as exc:
             raise StructureFileError(f"{where}: {exc}") from None
-        return shape, (cells[0][0], cells[0][1])
+        return shape, (x0, y0)
     if not isinstance(name, str) or name not in BLOCK_NAMES:
         raise StructureFileError(
             f"{where}: unknown shape {json.dumps(name)}; known: {', '.join(BLOCK_NAMES)} "
             "(or omit 'shape' for a custom block)"
         )
     shape = catalogue(name)
-    found = match_translation(shape, cells)
+    found = _translation(name, cells)
     if found is None:
         raise StructureFileError(f"{where}: cells do not form a {name!r} (the catalogue shape translated, any order)")
     return shape, found
@@ -202,7 +247,7 @@ def parse_structure(data: object) -> StructureSpec:
             raise StructureFileError(f"{where}: must be an object with 'cells'")
         _unknown(g, _GROUND_KEYS, where)
         cells = _cells(g.get("cells"), where)
-        if not lattice.in_bounds(lattice.as_cells(cells), width, height):
+        if not all(0 <= x < width and 0 <= y < height for x, y, _ in cells):
             raise StructureFileError(f"{where}: cells must lie inside the {width}x{height} grid")
         for c in cells:
             if c in seen:
@@ -272,39 +317,46 @@ class Built:
 
 
 def build(spec: StructureSpec) -> Built:
-    """Place the grounds and blocks of ``spec`` in order and apply the holds."""
-    s = Structure.empty(spec.width, spec.height, spec.physics)
-    for cells, fr in zip(spec.grounds, spec.ground_friction):
-        s = s.add_ground(list(cells), friction=fr)
-    out = any(
-        not lattice.in_bounds(lattice.as_cells(b.cells), spec.width, spec.height) for b in spec.blocks
-    )
+    """Place the grounds and blocks of ``spec`` in order and apply the holds, in one pass
+    (:meth:`Structure.build`; the same structure as placing the blocks one by one)."""
+    w, h = spec.width, spec.height
+    out = any(not (0 <= x < w and 0 <= y < h) for b in spec.blocks for x, y, _ in b.cells)
     occupied: set[Cell] = {c for g in spec.grounds for c in g}
     collision = False
     for b in spec.blocks:
-        if occupied.intersection(b.cells):
+        if not occupied.isdisjoint(b.cells):
             collision = True
         occupied.update(b.cells)
     if out or collision:
         return Built(None, collision, out)
-    holds = [-1] * spec.physics.robots
-    for i, b in enumerate(spec.blocks):
-        s = s.place(b.shape, b.offset, friction=b.friction).structure
-        if b.held_by is not None:
-            holds[b.held_by] = i
-    return Built(s.with_holds(tuple(holds)), False, False)
+    base = _grounds(w, h, spec.physics, spec.grounds, spec.ground_friction)
+    return Built(base.place_all(spec.blocks), False, False)
+
+
+@lru_cache(maxsize=64)
+def _grounds(
+    width: int, height: int, physics: Physics, grounds: tuple[tuple[Cell, ...], ...],
+    friction: tuple[float | None, ...],
+) -> Structure:
+    """The (cached: many files share their grounds) structure of the grounds alone; structures are
+    immutable and :meth:`Structure.place_all` on one without blocks starts a fresh LP model."""
+    return Structure.build(width, height, physics, grounds, (), friction)
 
 
 def _r(v: float) -> float:
     return round(float(v), 9) + 0.0
 
 
-def verdict(spec: StructureSpec, solver: StaticsSolver | None = None) -> dict[str, Any]:
+def verdict(
+    spec: StructureSpec, solver: StaticsSolver | None = None, failure_points: bool = True
+) -> dict[str, Any]:
     """The ``drystone check --json`` object of DESIGN.md §4 for a validated structure.
 
     Keys: ``collision``, ``out_of_bounds``, ``stable`` (null when a block does not fit),
     ``connected`` (same), ``robots`` (each robot holding a block: its force and torque; null when
-    the structure is unstable), ``failure_points`` (soft-LP failure points of an unstable structure).
+    the structure is unstable), ``failure_points`` (soft-LP failure points of an unstable structure;
+    null for an unstable one when ``failure_points`` is False: the soft LP, about half the cost of
+    checking an unstable structure, is then not solved).
     A solver failure adds ``"error"`` and leaves ``stable`` null.
     """
     built = build(spec)
@@ -335,7 +387,9 @@ def verdict(spec: StructureSpec, solver: StaticsSolver | None = None) -> dict[st
             )
         else:
             out["robots"].append({"robot": n, "block": block, "force": None, "torque": None})
-    if not res.stable:
+    if not res.stable and not failure_points:
+        out["failure_points"] = None
+    elif not res.stable:
         out["failure_points"] = [
             {"block": f.block, "point": [_r(f.point[0]), _r(f.point[1])], "kind": f.kind, "amount": _r(f.amount)}
             for f in s.failure_points(solver)

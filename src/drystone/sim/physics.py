@@ -47,7 +47,8 @@ Layout in memory
 ----------------
 :class:`StaticsModel` stores the contact columns in compressed-column form in flat append-only arrays
 (:mod:`drystone.sim._buffers`): adding a block appends its rows and columns and never rewrites older
-entries, so branching structures share their arrays.  The robot columns are small and are generated
+entries, so branching structures share their arrays (:meth:`StaticsModel.add_blocks_columns` appends
+many blocks in one pass, with the same arrays).  The robot columns are small and are generated
 from the holds at solve time.  :class:`StaticsSolver` keeps one HiGHS instance in step with the last
 model it solved: when the next model extends it, only the new rows and columns are added and the
 simplex restarts from the previous basis (warm start); releasing or moving a robot only changes
@@ -63,9 +64,10 @@ from typing import Any, cast
 
 import highspy
 import numpy as np
+import numpy.typing as npt
 
 from drystone.sim import lattice
-from drystone.sim._buffers import Flat
+from drystone.sim._buffers import Flat, _Store
 from drystone.sim.types import FloatArray, Int32Array, IntArray
 
 MAX_ROBOTS = 64
@@ -95,6 +97,67 @@ _INF = highspy.kHighsInf
 # Normal and tangent of a support side on a *down* cell, per s (facts §4.3); negate for up cells.
 _DOWN_NORMAL = np.array([[0.0, 1.0], [-lattice.SQRT3_2, -0.5], [lattice.SQRT3_2, -0.5]])
 _DOWN_TANGENT = np.array([[1.0, 0.0], [0.5, -lattice.SQRT3_2], [0.5, lattice.SQRT3_2]])
+
+_ARANGE3 = np.arange(3)
+_CORNER_OF_COLUMN = np.array([0, 0, 0, 1, 1, 1])  # contact point (p1, p2) of an interface's 6 columns
+# A robot's (or an "unsupported" force's) 10 entries, sorted by column Fx+, Fx−, Fy+, Fy−, M+, M−:
+# the row (relative to the block's first row) and the column (0..5) of each, and each column's start.
+_ROBOT_ROW_OFFSET = np.array([0, 2, 0, 2, 1, 2, 1, 2, 2, 2], dtype=np.int64)
+_ROBOT_ENTRY_COLUMN = np.array([0, 0, 1, 1, 2, 2, 3, 3, 4, 5], dtype=np.int32)
+_ROBOT_COLUMN_START = np.array([0, 2, 4, 6, 8, 9], dtype=np.int32)
+_ROBOT_ENTRIES = 10
+_ARANGE3_32 = np.arange(3, dtype=np.int32)
+_NO_IFACE = np.zeros((0, 3), dtype=np.int32)
+_TEMPLATE_COLUMNS = 6 * 64  # templates below cover blocks with up to 64 interfaces (grown on demand)
+
+
+def _make_owner_rows(n_col: int) -> Int32Array:
+    k = np.arange(n_col, dtype=np.int32)
+    out = np.empty((n_col, 4), dtype=np.int32)
+    out[:, 0:3] = _ARANGE3_32
+    out[:, 3] = EQ_ROWS_PER_BLOCK + k // 3
+    out.setflags(write=False)
+    return out
+
+
+_OWNER_ROWS = _make_owner_rows(_TEMPLATE_COLUMNS)
+_STEPS = {n: np.arange(_TEMPLATE_COLUMNS, dtype=np.int64) * n for n in (4, 7)}
+_BOUNDS = np.zeros((EQ_ROWS_PER_BLOCK + _TEMPLATE_COLUMNS // 3, 2))
+_BOUNDS[EQ_ROWS_PER_BLOCK:, 0] = -_INF
+_BOUNDS.setflags(write=False)
+for _steps in _STEPS.values():
+    _steps.setflags(write=False)
+
+
+def _new_flat(rows: npt.NDArray[np.generic]) -> Flat:
+    """A :class:`Flat` holding ``rows`` in a new buffer with room to grow (appending in place keeps
+    the lineage, so the next solve is warm)."""
+    n = len(rows)
+    data = np.empty((max(2 * n, 16), *rows.shape[1:]), dtype=rows.dtype)
+    data[:n] = rows
+    return Flat(_Store(data, n), n)
+
+
+def _owner_rows(n_col: int) -> Int32Array:
+    """``[n_col, 4]`` rows of a block's columns relative to its first row: its 3 equality rows and
+    the friction row of each column (columns ``N, F+, F−`` of contact point ``k // 3``)."""
+    return _OWNER_ROWS[:n_col] if n_col <= _TEMPLATE_COLUMNS else _make_owner_rows(n_col)
+
+
+def _column_steps(n_col: int, per: int) -> IntArray:
+    """``[n_col]`` start of each column relative to the first when every column has ``per`` entries."""
+    return _STEPS[per][:n_col] if n_col <= _TEMPLATE_COLUMNS else np.arange(n_col, dtype=np.int64) * per
+
+
+def _row_bounds(q: int) -> FloatArray:
+    """``[3 + 2 q, 2]`` (lower, upper) bounds of a block's rows, a fresh array: equalities 0 (fill in
+    rows 1 and 2: the mass and its moment), friction rows ``(−inf, 0]``."""
+    n = EQ_ROWS_PER_BLOCK + 2 * q
+    if n <= len(_BOUNDS):
+        return _BOUNDS[:n].copy()
+    out = np.zeros((n, 2))
+    out[EQ_ROWS_PER_BLOCK:, 0] = -_INF
+    return out
 
 
 @dataclass(frozen=True)
@@ -340,82 +403,266 @@ class StaticsModel:
             normals, tangents: ``[q, 2]``; points: ``[q, 2, 2]`` (see :func:`contact_geometry`).
         """
         q = len(normals)
-        b = self.n_blocks
+        frames = np.empty((q, 8))
+        frames[:, 0:2] = normals
+        frames[:, 2:4] = tangents
+        frames[:, 4:8] = np.asarray(points).reshape(q, 4)
+        return self._add_one(
+            float(mass), float(centroid[0]), float(centroid[1]), float(friction), own, frames,
+            np.asarray(support_elements, dtype=np.int64).tolist(),
+            np.asarray(support_blocks, dtype=np.int64).tolist(),
+        )
+
+    def _add_one(
+        self,
+        mass: float,
+        cx: float,
+        cy: float,
+        friction: float,
+        own: FloatArray,
+        frames: FloatArray,
+        support_elements: list[int],
+        support_blocks: list[int],
+    ) -> StaticsModel:
+        """:meth:`add_block_columns` of one block, lean (the hot path of ``Structure.place``).
+
+        Args:
+            mass, cx, cy, friction: the block's mass, centroid and μ.
+            own: ``[6 q, 3]`` owner-row coefficients of its columns.
+            frames: ``[q, 8]`` ``n̂, t̂, p1, p2`` of each interface.
+            support_elements, support_blocks: ``q`` element ids and block indices (-1: ground).
+        """
+        q = len(support_blocks)
+        n_col = 6 * q
         r0 = self.n_rows
+        nnz = self.nnz
+        n_sup = sum(1 for v in support_blocks if v >= 0)
         # Every column has 7 entry slots: 3 in the support's equality rows (only when the support is
         # a block), 3 in the owner's equality rows, 1 in its friction row.
-        sup_block = np.asarray(support_blocks, dtype=np.int64)
-        has_sup = np.repeat(sup_block >= 0, 6)
-        sup_row = np.zeros(q * 6, dtype=np.int64)
-        if has_sup.any():
-            sup_row[has_sup] = self._blocks.array[np.repeat(sup_block, 6)[has_sup], 0]
-        rows = np.empty((q * 6, 7), dtype=np.int32)
-        vals = np.empty((q * 6, 7), dtype=np.float64)
-        rows[:, 0:3] = sup_row[:, None] + np.arange(3)
-        vals[:, 0:3] = -own
-        rows[:, 3:6] = r0 + np.arange(3)
+        rows = np.empty((n_col, 7), dtype=np.int32)
+        if n_sup:
+            block_rows = self._blocks.array
+            first = [int(block_rows[v, 0]) if v >= 0 else 0 for v in support_blocks]
+            np.add(np.repeat(np.array(first, dtype=np.int32), 6)[:, None], _ARANGE3_32, out=rows[:, 0:3])
+        else:
+            rows[:, 0:3] = 0
+        np.add(_owner_rows(n_col), r0, out=rows[:, 3:7])
+        vals = np.empty((n_col, 7), dtype=np.float64)
+        np.negative(own, out=vals[:, 0:3])
         vals[:, 3:6] = own
-        rows[:, 6] = r0 + EQ_ROWS_PER_BLOCK + np.arange(q * 6) // 3
-        vals[:, 6] = np.tile(np.array([-friction, 1.0, 1.0]), q * 2)
-        keep = np.ones((q * 6, 7), dtype=bool)
-        keep[:, 0:3] = has_sup[:, None]
-        counts = keep.sum(axis=1)
-        starts = self.nnz + np.cumsum(counts) - counts
-        idx = rows[keep]
-        val = vals[keep]
+        vals[:, 6] = 1.0
+        vals[::3, 6] = -friction
+        if n_sup == q:  # (also q == 0)
+            idx = rows.reshape(-1)
+            val = vals.reshape(-1)
+            starts = _column_steps(n_col, 7) + nnz
+        elif n_sup == 0:
+            idx = rows[:, 3:].reshape(-1)
+            val = vals[:, 3:].reshape(-1)
+            starts = _column_steps(n_col, 4) + nnz
+        else:
+            has_sup = np.repeat(np.array(support_blocks) >= 0, 6)
+            keep = np.ones((n_col, 7), dtype=bool)
+            keep[:, 0:3] = has_sup[:, None]
+            idx = rows[keep]
+            val = vals[keep]
+            counts = np.where(has_sup, 7, 4)
+            starts = nnz + np.cumsum(counts) - counts
         new = self._copy()
-        bounds = np.empty((EQ_ROWS_PER_BLOCK + 2 * q, 2))
-        bounds[:3, 0] = bounds[:3, 1] = (0.0, mass, mass * float(centroid[0]))
-        bounds[3:, 0] = -_INF
-        bounds[3:, 1] = 0.0
+        bounds = _row_bounds(q)
+        bounds[1] = mass
+        bounds[2] = mass * cx
         new._rows = self._rows.extend(bounds)
         new.col_start = self.col_start.extend(starts)
         new.row_index = self.row_index.extend(idx)
         new.value = self.value.extend(val)
-        new._blocks = self._blocks.extend([[r0, mass, float(centroid[0]), float(centroid[1])]])
-        iface_i = np.empty((q, 3), dtype=np.int32)
-        iface_i[:, 0] = b
-        iface_i[:, 1] = support_elements
-        iface_i[:, 2] = sup_block
-        new._iface_i = self._iface_i.extend(iface_i)
-        new._iface_f = self._iface_f.extend(np.concatenate([normals, tangents, points.reshape(q, 4)], axis=1))
+        new._blocks = self._blocks.extend([(r0, mass, cx, cy)])
+        b = self.n_blocks
+        new._iface_i = self._iface_i.extend(
+            [(b, e, v) for e, v in zip(support_elements, support_blocks)] if q else _NO_IFACE
+        )
+        new._iface_f = self._iface_f.extend(frames)
         new.n_blocks = b + 1
         new.n_interfaces = self.n_interfaces + q
-        new.n_cols = self.n_cols + 6 * q
+        new.n_cols = self.n_cols + n_col
         new.n_rows = r0 + len(bounds)
+        new.nnz = nnz + len(idx)
+        return new
+
+    def add_blocks_columns(
+        self,
+        mass: FloatArray,
+        centroid: FloatArray,
+        friction: FloatArray,
+        n_interfaces: IntArray,
+        own: FloatArray,
+        normals: FloatArray,
+        tangents: FloatArray,
+        points: FloatArray,
+        support_elements: IntArray,
+        support_blocks: IntArray,
+    ) -> StaticsModel:
+        """The model with ``B`` more blocks, in one pass; equal, array for array, to ``B`` calls of
+        :meth:`add_block_columns` (this model is unchanged).
+
+        Args:
+            mass: ``[B]`` weight of each new block (g = 1); ``centroid``: ``[B, 2]``; ``friction``:
+                ``[B]`` μ of each block's interfaces.
+            n_interfaces: ``[B]`` number ``q_b`` of interfaces each new block owns (``Q = Σ q_b``);
+                the interface arrays below list block 0's interfaces first, then block 1's, ...
+            own: ``[6 Q, 3]`` coefficients of every new column in its owner's rows (Fx, Fy, M).
+            normals, tangents: ``[Q, 2]``; points: ``[Q, 2, 2]`` (see :func:`contact_geometry`).
+            support_elements: ``[Q]`` element id of each support.
+            support_blocks: ``[Q]`` block index of each support (``-1``: a ground); a support may
+                be one of the new blocks placed before the owner.
+        """
+        q = np.asarray(n_interfaces, dtype=np.int64)
+        n_new = len(q)
+        n_if = len(normals)
+        n_col = 6 * n_if
+        b0 = self.n_blocks
+        rows_per = EQ_ROWS_PER_BLOCK + 2 * q
+        first = self.n_rows + np.cumsum(rows_per) - rows_per  # [B] first row of each new block
+        owner = np.repeat(np.arange(n_new), q)  # [Q] local index of each interface's owner
+        local = np.arange(n_if) - np.repeat(np.cumsum(q) - q, q)  # [Q] rank among the owner's
+        # Every column has 7 entry slots: 3 in the support's equality rows (only when the support is
+        # a block), 3 in the owner's equality rows, 1 in its friction row.
+        sup_block = np.asarray(support_blocks, dtype=np.int64)
+        has_sup = np.repeat(sup_block >= 0, 6)
+        if b0:
+            all_first = np.concatenate([self._blocks.array[:, 0].astype(np.int64), first])
+        else:
+            all_first = first
+        sup_first = np.where(sup_block >= 0, all_first[sup_block], 0)
+        own_first = first[owner]
+        rows = np.empty((n_col, 7), dtype=np.int32)
+        vals = np.empty((n_col, 7), dtype=np.float64)
+        rows[:, 0:3] = np.repeat(sup_first, 6)[:, None] + _ARANGE3
+        vals[:, 0:3] = -own
+        rows[:, 3:6] = np.repeat(own_first, 6)[:, None] + _ARANGE3
+        vals[:, 3:6] = own
+        fric_row = (own_first + EQ_ROWS_PER_BLOCK + 2 * local)[:, None] + _CORNER_OF_COLUMN
+        rows[:, 6] = fric_row.reshape(-1)
+        fric = np.ones((n_if, 6))
+        fric[:, ::3] = -np.asarray(friction, dtype=np.float64)[owner][:, None]
+        vals[:, 6] = fric.reshape(-1)
+        keep = np.ones((n_col, 7), dtype=bool)
+        keep[:, 0:3] = has_sup[:, None]
+        counts = np.where(has_sup, 7, 4)
+        starts = self.nnz + np.cumsum(counts) - counts
+        idx = rows[keep]
+        val = vals[keep]
+        new = self._copy()
+        mass = np.asarray(mass, dtype=np.float64)
+        centroid = np.asarray(centroid, dtype=np.float64).reshape(n_new, 2)
+        bounds = np.empty((int(rows_per.sum()), 2))
+        bounds[:, 0] = -_INF
+        bounds[:, 1] = 0.0
+        eq = first - self.n_rows  # local first row of each block: its equalities Σ Fx, Σ Fy, Σ M
+        bounds[eq] = 0.0
+        bounds[eq + 1] = mass[:, None]
+        bounds[eq + 2] = (mass * centroid[:, 0])[:, None]
+        block_f = np.empty((n_new, 4))
+        block_f[:, 0] = first
+        block_f[:, 1] = mass
+        block_f[:, 2:4] = centroid
+        iface_i = np.empty((n_if, 3), dtype=np.int32)
+        iface_i[:, 0] = owner + b0
+        iface_i[:, 1] = support_elements
+        iface_i[:, 2] = sup_block
+        iface_f = np.empty((n_if, 8))
+        iface_f[:, 0:2] = normals
+        iface_f[:, 2:4] = tangents
+        iface_f[:, 4:8] = np.asarray(points).reshape(n_if, 4)
+        parts = (
+            ("_rows", bounds), ("col_start", starts.astype(np.int32)), ("row_index", idx), ("value", val),
+            ("_blocks", block_f), ("_iface_i", iface_i), ("_iface_f", iface_f),
+        )
+        for name, arr in parts:
+            if b0:
+                setattr(new, name, getattr(self, name).extend(arr))
+            else:  # a model without blocks may be shared (a cached grounds-only structure): new buffers
+                setattr(new, name, _new_flat(arr))
+        new.n_blocks = b0 + n_new
+        new.n_interfaces = self.n_interfaces + n_if
+        new.n_cols = self.n_cols + n_col
+        new.n_rows = self.n_rows + len(bounds)
         new.nnz = self.nnz + len(idx)
         return new
+
+    def soft_lp(self, holds: tuple[int, ...], physics: Physics) -> tuple[Any, ...]:
+        """The arguments of HiGHS ``passModel`` for the soft LP of thesis §2.2.8 with ``holds``.
+
+        Columns: the LP's own (robots first, then the contact variables; cost 1), a glue copy of each
+        (the same column negated, without its friction-row entries; cost ``GLUE_COST``), and six
+        "unsupported" columns per block at its centroid (``Fx±, Fy±, M±``; cost ``UNSUPPORTED_COST``)
+        so that the soft LP stays feasible when a block touches nothing that could be glued.
+        """
+        start, index, value = self.full_matrix(holds)
+        n = len(start)
+        nnz = len(index)
+        n_free = ROBOT_COLS * self.n_blocks
+        free_rows, free_vals, free_cols = [], [], []
+        for b in range(self.n_blocks):
+            rows, vals, cols = self.robot_entries(b)
+            free_rows.append(rows)
+            free_vals.append(vals)
+            free_cols.append(cols + ROBOT_COLS * b)
+        counts = np.diff(np.append(start, nnz))
+        owner = np.repeat(np.arange(n), counts)
+        rows_lo = self.row_lower
+        is_eq = np.isfinite(rows_lo)[index]
+        g_index = index[is_eq]
+        g_value = -value[is_eq]
+        g_owner = owner[is_eq]
+        g_counts = np.bincount(g_owner, minlength=n)
+        g_start = nnz + np.concatenate([[0], np.cumsum(g_counts)[:-1]])
+        f_cols = np.concatenate(free_cols)
+        order = np.argsort(f_cols, kind="stable")
+        f_index = np.concatenate(free_rows)[order]
+        f_value = np.concatenate(free_vals)[order]
+        f_counts = np.bincount(f_cols, minlength=n_free)
+        f_start = nnz + len(g_index) + np.concatenate([[0], np.cumsum(f_counts)[:-1]])
+        all_start = np.concatenate([start, g_start, f_start]).astype(np.int32)
+        all_index = np.concatenate([index, g_index, f_index]).astype(np.int32)
+        all_value = np.concatenate([value, g_value, f_value])
+        total = 2 * n + n_free
+        cost = np.concatenate([np.ones(n), np.full(n, GLUE_COST), np.full(n_free, UNSUPPORTED_COST)])
+        ub = np.concatenate([robot_bounds(holds, physics), np.full(self.n_cols, _INF)])
+        upper = np.full(total, _INF)
+        upper[:n] = ub
+        return (
+            total, self.n_rows, len(all_index), 1, 1, 0.0, cost, np.zeros(total), upper,
+            np.ascontiguousarray(rows_lo), np.ascontiguousarray(self.row_upper),
+            all_start, all_index, all_value, np.zeros(total, dtype=np.int32),
+        )
 
     def robot_entries(self, block: int) -> tuple[Int32Array, FloatArray, Int32Array]:
         """Matrix entries of a robot holding ``block``: rows ``[10]``, values ``[10]``, and the
         local column (0..5) of each entry, for ``Fx+, Fx−, Fy+, Fy−, M+, M−`` at its centroid."""
-        r = int(self._blocks.array[block, 0])
-        cx, cy = (float(v) for v in self._blocks.array[block, 2:4])
-        rows = np.array([r, r + 2, r, r + 2, r + 1, r + 2, r + 1, r + 2, r + 2, r + 2], dtype=np.int32)
+        r, _, cx, cy = self._blocks.array[block].tolist()
+        rows = (_ROBOT_ROW_OFFSET + int(r)).astype(np.int32)
         vals = np.array([1.0, -cy, -1.0, cy, 1.0, cx, -1.0, -cx, 1.0, -1.0])
-        cols = np.array([0, 0, 1, 1, 2, 2, 3, 3, 4, 5], dtype=np.int32)
-        return rows, vals, cols
+        return rows, vals, _ROBOT_ENTRY_COLUMN.copy()
 
     def full_matrix(self, holds: tuple[int, ...]) -> tuple[Int32Array, Int32Array, FloatArray]:
         """CSC arrays ``(start [n_cols_total], index, value)`` of the whole LP: robots first."""
-        starts: list[int] = []
+        starts = np.zeros((len(holds), ROBOT_COLS), dtype=np.int32)
         idx: list[Int32Array] = []
         val: list[FloatArray] = []
         nnz = 0
-        for block in holds:
+        for n, block in enumerate(holds):
             if block < 0:
-                starts.extend([nnz] * ROBOT_COLS)
+                starts[n] = nnz
                 continue
-            rows, vals, cols = self.robot_entries(block)
-            for c in range(ROBOT_COLS):
-                starts.append(nnz)
-                sel = cols == c
-                idx.append(rows[sel])
-                val.append(vals[sel])
-                nnz += int(sel.sum())
-        start = np.concatenate([np.asarray(starts, dtype=np.int32), self.col_start.array + nnz])
+            rows, vals, _ = self.robot_entries(block)
+            starts[n] = nnz + _ROBOT_COLUMN_START
+            idx.append(rows)
+            val.append(vals)
+            nnz += len(rows)
+        start = np.concatenate([starts.reshape(-1), self.col_start.array + nnz])
         index = np.concatenate([*idx, self.row_index.array]).astype(np.int32, copy=False)
-        value = np.concatenate([*val, self.value.array])
+        value = cast(FloatArray, np.concatenate([*val, self.value.array]))
         return start.astype(np.int32, copy=False), index, value
 
 
@@ -578,7 +825,10 @@ class StaticsSolver:
     the previously solved one (same lineage, more blocks) only costs the added rows and columns.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, warm: bool = True) -> None:
+        self.warm = warm
+        """Warm-start from the last solved model when the new one extends it (False: every model is
+        loaded from scratch, so the forces of a degenerate LP do not depend on what was solved before)."""
         self._h = _new_highs()
         self._model: StaticsModel | None = None
         self._lineage: tuple[int, ...] = ()
@@ -693,7 +943,8 @@ class StaticsSolver:
         old = self._model
         same_robots = old is not None and len(self._holds) == len(holds)
         if (
-            same_robots
+            self.warm
+            and same_robots
             and old is not None
             and old.n_blocks <= model.n_blocks
             and self._lineage == model.lineage()
@@ -754,49 +1005,17 @@ class StaticsSolver:
         """
         if model.n_rows == 0:
             return []
-        start, index, value = model.full_matrix(holds)
-        n = len(start)
-        nnz = len(index)
-        ub = np.concatenate([robot_bounds(holds, physics), np.full(model.n_cols, _INF)])
-        # Besides the glue copies, every block gets six "unsupported" columns at its centroid
-        # (Fx±, Fy±, M±, cost UNSUPPORTED_COST) so that the soft LP stays feasible when a block
-        # touches nothing that could be glued (a floating, unheld block).
-        n_free = ROBOT_COLS * model.n_blocks
-        free_rows, free_vals, free_cols = [], [], []
-        for b in range(model.n_blocks):
-            rows, vals, cols = model.robot_entries(b)
-            free_rows.append(rows)
-            free_vals.append(vals)
-            free_cols.append(cols + ROBOT_COLS * b)
-        # Glue copies: the same columns negated, without the friction-row entries.
-        counts = np.diff(np.append(start, nnz))
-        owner = np.repeat(np.arange(n), counts)
-        rows_lo = model.row_lower
-        is_eq = np.isfinite(rows_lo)[index]
-        g_index = index[is_eq]
-        g_value = -value[is_eq]
-        g_owner = owner[is_eq]
-        g_counts = np.bincount(g_owner, minlength=n)
-        g_start = nnz + np.concatenate([[0], np.cumsum(g_counts)[:-1]])
-        f_cols = np.concatenate(free_cols)
-        order = np.argsort(f_cols, kind="stable")
-        f_index = np.concatenate(free_rows)[order]
-        f_value = np.concatenate(free_vals)[order]
-        f_counts = np.bincount(f_cols, minlength=n_free)
-        f_start = nnz + len(g_index) + np.concatenate([[0], np.cumsum(f_counts)[:-1]])
-        all_start = np.concatenate([start, g_start, f_start]).astype(np.int32)
-        all_index = np.concatenate([index, g_index, f_index]).astype(np.int32)
-        all_value = np.concatenate([value, g_value, f_value])
-        total = 2 * n + n_free
-        h = _new_highs()
-        h.passModel(
-            total, model.n_rows, len(all_index), 1, 1, 0.0,
-            np.concatenate([np.ones(n), np.full(n, GLUE_COST), np.full(n_free, UNSUPPORTED_COST)]),
-            np.zeros(total), np.concatenate([ub, np.full(n + n_free, _INF)]),
-            np.ascontiguousarray(rows_lo), np.ascontiguousarray(model.row_upper),
-            all_start, all_index, all_value, np.zeros(total, dtype=np.int32),
-        )
+        n = len(holds) * ROBOT_COLS + model.n_cols
+        h = getattr(self, "_soft_highs", None)
+        if h is None:  # one HiGHS instance for the soft LPs (passModel starts each from scratch)
+            h = self._soft_highs = _new_highs()
+        args = model.soft_lp(holds, physics)
+        h.passModel(*args)
         h.run()
+        if h.getModelStatus() != _MODEL_STATUS.kOptimal:  # the same LP on a fresh instance
+            h = self._soft_highs = _new_highs()
+            h.passModel(*args)
+            h.run()
         if h.getModelStatus() != _MODEL_STATUS.kOptimal:
             raise RuntimeError(
                 f"the soft LP was not solved ({h.modelStatusToString(h.getModelStatus())})"

@@ -4,7 +4,9 @@ A :class:`Structure` is immutable: placing a block, releasing or grabbing one re
 that shares every unchanged array with its parent (the LP lives in append-only flat arrays, the
 occupancy grid is one small copy), so planners can branch on states cheaply.  The HiGHS instance is
 not part of the state: it lives in a :class:`~drystone.sim.physics.StaticsSolver` that callers pass in
-(one default solver per thread is used otherwise).
+(one default solver per thread is used otherwise).  :meth:`Structure.place_all` (and
+:meth:`Structure.build`, used for structure files) adds many blocks in one pass with the same result
+as placing them one by one.
 
 Elements are numbered grounds first (``0 .. G−1``, the ground's index is its *region* id) and blocks
 after them (element ``G + b`` is block ``b``, blocks in placement order).
@@ -21,9 +23,12 @@ every region (exact shortest free-air distance, also for more than two regions).
 from __future__ import annotations
 
 import enum
+import math
 import threading
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -136,21 +141,43 @@ class Placed:
 
 @dataclass(frozen=True)
 class _ShapeTables:
-    """Per-shape constants of :meth:`Structure.place`, relative to the anchor (cached per kernel)."""
+    """Per-shape constants of :meth:`Structure.place`, relative to the anchor (cached per kernel and
+    occupancy stride).
+
+    The ``*_flat`` arrays index the flattened padded occupancy grid (``[W + 4, H + 4, 2]``, C order):
+    cell ``(x, y, r)`` of the shape translated by ``(dx, dy)`` is entry
+    ``rel + (dx + _GUARD) · stride + (dy + _GUARD) · 2`` with ``stride = 2 (H + 4)``.
+    """
 
     across: IntArray  # [m, 4] the cell side facing each outer side (a support's side)
     own: FloatArray  # [m, 6, 3] owner-row coefficients of the 6 columns of an interface on each side
     dirs: FloatArray  # [m, 6, 2] direction of each of those columns (for the moment of a shift)
+    moment_x: FloatArray  # [m, 6] dirs[..., 1]: moment of a column per unit shift along x
+    moment_y: FloatArray  # [m, 6] dirs[..., 0]: moment per unit shift along y (subtracted)
     normals: FloatArray  # [m, 2]
     tangents: FloatArray  # [m, 2]
     points: FloatArray  # [m, 2, 2]
     vertex_cells: IntArray  # [6 v, 3] cells incident to the boundary vertices
     vertex_xy: FloatArray  # [v, 2] cartesian boundary vertices
     centroid: FloatArray  # [2]
+    orientation: IntArray  # [m] orientation of each outer side
+    bbox: tuple[int, int, int, int]  # x_min, x_max, y_min, y_max of the cells
+    cell_flat: IntArray  # [n] flat occupancy index of each cell (relative)
+    across_flat: IntArray  # [m] flat occupancy index of the cell across each outer side
+    vertex_flat: IntArray  # [6 v] flat occupancy index of each vertex cell
+    frames: FloatArray  # [m, 8] n̂, t̂, p1, p2 of an interface on each side (StaticsModel layout)
+    lookup: IntArray  # [n + m + 6 v] cell_flat, across_flat, vertex_flat in one array
+    lookup_kind: IntArray  # [n + m + 6 v] 0 for a cell, 1 for an outer side, 2 for a vertex cell
+    columns: FloatArray  # [m, 38] own (18), moment_x (6), moment_y (6), frames (8) side by side
 
 
-@lru_cache(maxsize=1024)
-def _shape_tables(shape: Shape, kernel: float) -> _ShapeTables:
+def _flat_index(cells: IntArray, stride: int) -> IntArray:
+    """Flat occupancy indices ``[n]`` of cells ``[n, 3]`` relative to the anchor (see _ShapeTables)."""
+    return np.asarray(cells[:, 0] * stride + cells[:, 1] * 2 + cells[:, 2], dtype=np.int64)
+
+
+@lru_cache(maxsize=4096)
+def _shape_tables(shape: Shape, kernel: float, stride: int) -> _ShapeTables:
     across = lattice.side_neighbour(shape.sides)
     normals, tangents, points = contact_geometry(across, kernel)
     own = column_coefficients(normals, tangents, points).reshape(-1, 6, 3)
@@ -161,9 +188,51 @@ def _shape_tables(shape: Shape, kernel: float) -> _ShapeTables:
     vc = np.empty((len(v) * len(_INCIDENT), 3), dtype=np.int64)
     vc[:, :2] = (v[:, None, :] + _INCIDENT[None, :, :2]).reshape(-1, 2)
     vc[:, 2] = np.tile(_INCIDENT[:, 2], len(v))
-    return _ShapeTables(
-        across, own, dirs, normals, tangents, points, vc, lattice.lattice_to_xy(v), shape.centroid
+    c = shape.cells
+    bbox = (int(c[:, 0].min()), int(c[:, 0].max()), int(c[:, 1].min()), int(c[:, 1].max()))
+    out = _ShapeTables(
+        across, own, dirs, np.ascontiguousarray(dirs[..., 1]), np.ascontiguousarray(dirs[..., 0]),
+        normals, tangents, points, vc, lattice.lattice_to_xy(v), shape.centroid,
+        np.asarray(shape.side_orientation, dtype=np.int64), bbox,
+        _flat_index(c, stride), _flat_index(across, stride), _flat_index(vc, stride),
+        np.concatenate([normals, tangents, points.reshape(m, 4)], axis=1),
+        np.concatenate([_flat_index(c, stride), _flat_index(across, stride), _flat_index(vc, stride)]),
+        np.repeat(np.array([0, 1, 2]), [len(c), m, len(vc)]),
+        np.concatenate(
+            [own.reshape(m, 18), dirs[..., 1], dirs[..., 0], normals, tangents, points.reshape(m, 4)], axis=1
+        ),
     )
+    for arr in (out.across, out.own, out.dirs, out.moment_x, out.moment_y, out.normals, out.tangents,
+                out.points, out.vertex_cells, out.vertex_xy, out.cell_flat, out.across_flat, out.vertex_flat,
+                out.frames, out.lookup, out.lookup_kind, out.columns):
+        arr.setflags(write=False)
+    return out
+
+
+class BlockLike(Protocol):
+    """What :meth:`Structure.place_all` needs of a block: the arguments of :meth:`Structure.place`
+    (``BlockPlacement`` and ``drystone.sim.fileio.BlockSpec`` have them)."""
+
+    @property
+    def shape(self) -> Shape: ...
+
+    @property
+    def offset(self) -> tuple[int, int]: ...
+
+    @property
+    def held_by(self) -> int | None: ...
+
+    @property
+    def friction(self) -> float | None: ...
+
+
+class BlockPlacement(NamedTuple):
+    """A block for :meth:`Structure.place_all`: ``place(shape, offset, held_by, friction)``."""
+
+    shape: Shape
+    offset: tuple[int, int]
+    held_by: int | None = None
+    friction: float | None = None
 
 
 @lru_cache(maxsize=4096)
@@ -195,15 +264,36 @@ class Preview:
     centroid: FloatArray
 
 
-@dataclass(frozen=True)
-class _Analysis:
+class _Analysis(NamedTuple):
+    """What :meth:`Structure._analyse` finds out about a placement (internal)."""
+
     element: Element
     tables: _ShapeTables
-    contact: IntArray
-    supports: IntArray
-    shift_xy: FloatArray
-    points: FloatArray
-    preview: Preview
+    contact: IntArray  # [q] indices of the outer sides that face an element (the interfaces)
+    supports: IntArray  # [q] element id across each interface
+    shift_x: float  # cartesian translation of the anchor
+    shift_y: float
+    points: FloatArray  # [v, 2] cartesian boundary vertices of the placed block
+    n_sides: IntArray
+    closer: bool
+    region: int
+    touching: tuple[int, ...]
+    dstar: FloatArray
+    connected: bool
+
+
+class _PendingRegions(NamedTuple):
+    """What :meth:`Structure.place_all` leaves for the regions and ``d*`` (computed when first read):
+    the parent's region of every element, region points and ``d*``, then per new block its shape
+    tables, ``[B, 2]`` cartesian shifts, side supports and vertex touches."""
+
+    region: tuple[int, ...]
+    region_points: tuple[FloatArray, ...]
+    dstar: FloatArray
+    tables: tuple[_ShapeTables, ...]
+    shift: FloatArray
+    supports: tuple[list[int], ...]
+    touching: tuple[tuple[int, ...], ...]
 
 
 _local = threading.local()
@@ -219,10 +309,12 @@ def default_solver() -> StaticsSolver:
 
 
 def _min_distance(a: FloatArray, b: FloatArray) -> float:
+    """Smallest distance between points ``a`` ``[n, 2]`` and ``b`` ``[k, 2]`` (inf when one is empty)."""
     if len(a) == 0 or len(b) == 0:
         return float("inf")
-    d = a[:, None, :] - b[None, :, :]
-    return float(np.sqrt((d * d).sum(axis=-1).min()))
+    dx = a[:, 0, None] - b[None, :, 0]
+    dy = a[:, 1, None] - b[None, :, 1]
+    return math.sqrt(float((dx * dx + dy * dy).min()))
 
 
 def _relax(dstar: FloatArray) -> FloatArray:
@@ -231,20 +323,68 @@ def _relax(dstar: FloatArray) -> FloatArray:
     return dstar
 
 
+def _merged(comp: list[int], eid: int, touching: tuple[int, ...]) -> None:
+    """Element ``eid`` (the newest, alone in its component, already in ``comp``) joins everything it
+    touches: every component it touches takes the lowest label (which is the lowest element id of
+    the merged component); in place."""
+    labels = {comp[e] for e in touching}
+    low = min(labels)
+    comp[eid] = low
+    if len(labels) > 1:
+        for i, c in enumerate(comp):
+            if c in labels:
+                comp[i] = low
+
+
+def _dstar_after(
+    dstar: FloatArray, region: int, points: FloatArray, region_points: Sequence[FloatArray]
+) -> tuple[FloatArray, bool]:
+    """``d*`` ``[G, G]`` after a block with boundary vertices ``points`` ``[v, 2]`` joins ``region``
+    (read-only: ``dstar`` itself when nothing changed), and whether that lowered a distance by more
+    than CLOSER_TOLERANCE."""
+    out = dstar
+    for i, other in enumerate(region_points):
+        if i == region:
+            continue
+        d = _min_distance(points, other)
+        if d < out[region, i] - CLOSER_TOLERANCE:
+            if out is dstar:
+                out = dstar.copy()
+            out[region, i] = out[i, region] = d
+    if out is dstar:
+        return dstar, False
+    out = _relax(out)
+    out.setflags(write=False)
+    return out, True
+
+
+def _region_of(region: Sequence[int], supports: list[int], touching: tuple[int, ...]) -> int:
+    """The region a new block joins: the lowest among the elements it shares a side with, else among
+    those it touches at a vertex, else -1."""
+    side = [region[e] for e in supports if region[e] >= 0]
+    if side:
+        return min(side)
+    vert = [region[e] for e in touching if region[e] >= 0]
+    return min(vert) if vert else -1
+
+
 class Structure:
     """An immutable structure: grid, grounds, blocks in placement order, robot holds.
 
     Build one with :meth:`empty` and :meth:`add_ground`, then add blocks with :meth:`place` or
-    :meth:`place_relative`; every operation returns a new structure.
+    :meth:`place_relative` (or all at once with :meth:`place_all` / :meth:`build`); every operation
+    returns a new structure.
     """
 
     __slots__ = (
         "_component",
         "_contacts",
+        "_dstar",
+        "_flat",
         "_occ",
+        "_pending",
         "_region",
         "_region_points",
-        "dstar",
         "elements",
         "height",
         "holds",
@@ -263,12 +403,14 @@ class Structure:
     elements: tuple[Element, ...]
     n_grounds: int
     holds: tuple[int, ...]
-    _occ: Int32Array
+    _occ: Int32Array  # [W + 4, H + 4, 2] element id of every cell, padded by _GUARD (read-only)
+    _flat: Int32Array  # the same, flattened (a read-only view)
     model: StaticsModel
-    _region: IntArray
-    _region_points: tuple[FloatArray, ...]
-    dstar: FloatArray
-    _component: IntArray
+    _region: tuple[int, ...]  # region of every element (-1: none)
+    _region_points: tuple[FloatArray, ...]  # [k_i, 2] cartesian vertices of region i's elements
+    _dstar: FloatArray  # [G, G] (see dstar)
+    _pending: _PendingRegions | None  # regions and d* not computed yet (place_all)
+    _component: tuple[int, ...]  # lowest element id of each element's touch component
 
     @classmethod
     def empty(cls, width: int, height: int, physics: Physics | None = None) -> Structure:
@@ -281,22 +423,61 @@ class Structure:
         s.elements = ()
         s.n_grounds = 0
         s.holds = (-1,) * s.physics.robots
-        s._occ = np.full((width + 2 * _GUARD, height + 2 * _GUARD, 2), -1, dtype=np.int32)
-        s._occ.setflags(write=False)
+        s._set_occ(np.full((width + 2 * _GUARD, height + 2 * _GUARD, 2), -1, dtype=np.int32))
         s.model = StaticsModel()
-        s._region = np.zeros(0, dtype=np.int64)
+        s._region = ()
         s._region_points = ()
-        s.dstar = np.zeros((0, 0))
-        s._component = np.zeros(0, dtype=np.int64)
+        s._dstar = np.zeros((0, 0))
+        s._dstar.setflags(write=False)
+        s._pending = None
+        s._component = ()
         s.obstacles = np.zeros((0, 3), dtype=np.int64)
         s._contacts = ()
         return s
 
+    @classmethod
+    def build(
+        cls,
+        width: int,
+        height: int,
+        physics: Physics | None = None,
+        grounds: Sequence[object] = (),
+        blocks: Sequence[BlockLike] = (),
+        ground_friction: Sequence[float | None] | None = None,
+    ) -> Structure:
+        """A structure in one pass: equal in every observable way to :meth:`empty`, then
+        :meth:`add_ground` of each of ``grounds`` (``[n_i, 3]`` cells, with ``ground_friction[i]``),
+        then :meth:`place` of each block in order (:meth:`place_all`).
+
+        Raises:
+            ValueError, PlacementError: as those methods do.
+        """
+        s = cls.empty(width, height, physics)
+        for i, cells in enumerate(grounds):
+            s = s.add_ground(cells, friction=None if ground_friction is None else ground_friction[i])
+        return s.place_all(blocks)
+
     def _copy(self) -> Structure:
         s = Structure.__new__(Structure)
-        for name in Structure.__slots__:
-            setattr(s, name, getattr(self, name))
+        s._component, s._contacts, s._flat, s._occ = self._component, self._contacts, self._flat, self._occ
+        s._region, s._region_points, s._dstar, s.elements = self._region, self._region_points, self._dstar, self.elements
+        s._pending = self._pending
+        s.height, s.holds, s.model, s.n_grounds = self.height, self.holds, self.model, self.n_grounds
+        s.obstacles, s.physics, s.width = self.obstacles, self.physics, self.width
         return s
+
+    def _set_occ(self, occ: Int32Array) -> None:
+        occ.setflags(write=False)
+        self._occ = occ
+        self._flat = occ.reshape(-1)
+
+    def _tables(self, shape: Shape) -> _ShapeTables:
+        return _shape_tables(shape, self.physics.kernel, self._occ.shape[1] * 2)
+
+    def _base(self, dx: int, dy: int) -> int:
+        """Flat occupancy index of the anchor cell ``(dx, dy, 0)``."""
+        stride: int = self._occ.shape[1] * 2
+        return (dx + _GUARD) * stride + (dy + _GUARD) * 2
 
     # ------------------------------------------------------------------ queries
     @property
@@ -361,12 +542,36 @@ class Structure:
         if self.n_grounds == 0:
             return False
         comp = self._component[: self.n_grounds]
-        return bool((comp == comp[0]).all())
+        return all(c == comp[0] for c in comp)
 
     @property
     def region(self) -> IntArray:
         """``[n_elements]`` region of each element (grounds: their own index; -1: none)."""
-        return self._region.copy()
+        return np.array(self._regions()[0], dtype=np.int64)
+
+    @property
+    def dstar(self) -> FloatArray:
+        """``[G, G]`` free-air distance ``d*`` between the regions (read-only; module docstring)."""
+        return self._regions()[2]
+
+    def _regions(self) -> tuple[tuple[int, ...], tuple[FloatArray, ...], FloatArray]:
+        """``(region of every element, region points, d*)``, computing what :meth:`place_all` left."""
+        p = self._pending
+        if p is not None:
+            region = list(p.region)
+            points = list(p.region_points)
+            dstar = p.dstar
+            for i, tab in enumerate(p.tables):
+                r = _region_of(region, p.supports[i], p.touching[i])
+                region.append(r)
+                if r >= 0:
+                    pts = tab.vertex_xy + p.shift[i]
+                    dstar, _ = _dstar_after(dstar, r, pts, points)
+                    points[r] = np.concatenate([points[r], pts])
+                    points[r].setflags(write=False)
+            self._region, self._region_points, self._dstar = tuple(region), tuple(points), dstar
+            self._pending = None
+        return self._region, self._region_points, self._dstar
 
     def held_by(self, block: int) -> int:
         """Robot holding ``block``, or -1."""
@@ -386,12 +591,13 @@ class Structure:
             raise ValueError("grounds must be added before any block")
         arr = lattice.as_cells(cells)
         first = arr[0] if len(arr) else np.zeros(3, dtype=np.int64)
-        rel = tuple((int(x) - int(first[0]), int(y) - int(first[1]), int(r)) for x, y, r in arr)
+        fx, fy = int(first[0]), int(first[1])
+        rel = tuple((x - fx, y - fy, r) for x, y, r in arr.tolist())
         try:
             shape = _ground_shape(rel)
         except ShapeError as exc:
             raise ValueError(f"ground {self.n_grounds}: {exc}") from None
-        element = Element.at(shape, (int(first[0]), int(first[1])), friction, is_ground=True)
+        element = Element.at(shape, (fx, fy), friction, is_ground=True)
         status = self.check_cells(element.cells)
         if status is not PlacementStatus.OK:
             raise ValueError(f"ground {self.n_grounds} is {status.value.replace('_', ' ')}")
@@ -399,22 +605,24 @@ class Structure:
         eid = len(self.elements)
         s.elements = (*self.elements, element)
         s.n_grounds = self.n_grounds + 1
-        s._occ = self._write_occ(element.cells, eid)
+        s._set_occ(self._write_occ(element.cells, eid))
         pts = lattice.lattice_to_xy(element.boundary_vertices)
+        pts.setflags(write=False)
         r = self.n_grounds
         dstar = np.zeros((r + 1, r + 1))
-        dstar[:r, :r] = self.dstar
+        dstar[:r, :r] = self._dstar
         for i, other in enumerate(self._region_points):
             dstar[i, r] = dstar[r, i] = _min_distance(pts, other)
-        s.dstar = _relax(dstar)
-        s.dstar.setflags(write=False)
-        s._region = np.append(self._region, r)
+        s._dstar = _relax(dstar)
+        s._dstar.setflags(write=False)
+        s._region = (*self._region, r)
         s._region_points = (*self._region_points, pts)
-        s._component = np.append(self._component, eid)
         touching = self._touching(element)
+        comp = [*self._component, eid]
         if touching:
-            s._component = self._merged_component(s._component, eid, touching)
+            _merged(comp, eid, touching)
             s._contacts = (*self._contacts, *((e, eid) for e in touching))
+        s._component = tuple(comp)
         return s
 
     def add_obstacle(self, cells: object) -> Structure:
@@ -433,14 +641,13 @@ class Structure:
         if status is not PlacementStatus.OK:
             raise ValueError(f"the obstacle is {status.value.replace('_', ' ')}")
         s = self._copy()
-        s._occ = self._write_occ(c, _OBSTACLE)
+        s._set_occ(self._write_occ(c, _OBSTACLE))
         s.obstacles = np.concatenate([self.obstacles, c])
         return s
 
     def _write_occ(self, cells: IntArray, eid: int) -> Int32Array:
         occ = self._occ.copy()
         occ[cells[:, 0] + _GUARD, cells[:, 1] + _GUARD, cells[:, 2]] = eid
-        occ.setflags(write=False)
         return occ
 
     def _touching(self, element: Element) -> tuple[int, ...]:
@@ -448,18 +655,7 @@ class Structure:
         cells = (v[:, None, :] + _INCIDENT[None, :, :2]).reshape(-1, 2)
         rs = np.tile(_INCIDENT[:, 2], len(v))
         ids = self._occ[cells[:, 0] + _GUARD, cells[:, 1] + _GUARD, rs]
-        return tuple(int(e) for e in np.unique(ids[ids >= 0]))
-
-    @staticmethod
-    def _merged_component(comp: IntArray, eid: int, touching: tuple[int, ...]) -> IntArray:
-        """Components after element ``eid`` joins everything it touches (the lowest label wins)."""
-        labels = {int(comp[e]) for e in touching}
-        labels.add(int(comp[eid]))
-        low = min(labels)
-        out = comp.copy()
-        for label in labels:
-            out[comp == label] = low
-        return out
+        return tuple(sorted(set(ids[ids >= 0].tolist())))
 
     def place(
         self,
@@ -480,43 +676,187 @@ class Structure:
         if held_by is not None and not 0 <= held_by < len(self.holds):
             raise ValueError(f"robot {held_by} does not exist (the structure has {len(self.holds)} robots)")
         an = self._analyse(shape, offset, friction)
-        element, tab, contact, shift_xy = an.element, an.tables, an.contact, an.shift_xy
+        element, tab, contact = an.element, an.tables, an.contact
         eid = len(self.elements)
-        b = eid - self.n_grounds
-        sup_elem = an.supports
-        sup_block = np.where(sup_elem >= self.n_grounds, sup_elem - self.n_grounds, -1)
+        ng = self.n_grounds
+        b = eid - ng
+        sup = an.supports.tolist()
         mu = self.physics.friction if friction is None else friction
         mass = self.physics.density * shape.n_cells
+        sx, sy = an.shift_x, an.shift_y
         # translate the precomputed columns: a moment p × d gains shift × d
-        dirs = tab.dirs[contact]
-        own = tab.own[contact].copy()
-        own[..., 2] += shift_xy[0] * dirs[..., 1] - shift_xy[1] * dirs[..., 0]
+        own = tab.own[contact]
+        own[..., 2] += sx * tab.moment_x[contact] - sy * tab.moment_y[contact]
+        frames = tab.frames[contact]
+        frames[:, 4:8] += (sx, sy, sx, sy)
         s = self._copy()
-        s.model = self.model.add_block_columns(
-            mass, tab.centroid + shift_xy, mu, own.reshape(-1, 3), tab.normals[contact],
-            tab.tangents[contact], tab.points[contact] + shift_xy, sup_elem, sup_block,
+        s.model = self.model._add_one(
+            mass, float(tab.centroid[0]) + sx, float(tab.centroid[1]) + sy, mu, own.reshape(-1, 3), frames,
+            sup, [e - ng if e >= ng else -1 for e in sup],
         )
         s.elements = (*self.elements, element)
-        s._occ = self._write_occ(element.cells, eid)
-        touching = an.preview.touching
-        comp = np.append(self._component, eid)
+        occ = self._occ.copy()
+        occ.reshape(-1)[tab.cell_flat + self._base(*element.offset)] = eid
+        s._set_occ(occ)
+        touching = an.touching
         if touching:
-            comp = self._merged_component(comp, eid, touching)
-            s._contacts = (*self._contacts, *((e, eid) for e in touching))
-        s._component = comp
-        region = an.preview.region
-        s._region = np.append(self._region, region)
+            comp = [*self._component, eid]
+            _merged(comp, eid, touching)
+            s._component = tuple(comp)
+            s._contacts = (*self._contacts, *[(e, eid) for e in touching])
+        else:
+            s._component = (*self._component, eid)
+        region = an.region
+        s._region = (*self._region, region)
         if region >= 0:
-            s.dstar = an.preview.dstar
+            s._dstar = an.dstar
             rp = list(self._region_points)
             rp[region] = np.concatenate([rp[region], an.points])
+            rp[region].setflags(write=False)
             s._region_points = tuple(rp)
         if held_by is not None:
             holds = list(self.holds)
             holds[held_by] = b
             s.holds = tuple(holds)
-        p = an.preview
-        return Placed(s, b, p.n_sides, p.closer, region, touching)
+        return Placed(s, b, an.n_sides, an.closer, region, touching)
+
+    def place_all(self, blocks: Sequence[BlockLike]) -> Structure:
+        """The structure after :meth:`place` of every block in order (``place(b.shape, b.offset,
+        b.held_by, b.friction)``), computed in one pass: the occupancy written once, the contacts
+        of all blocks looked up together, the LP columns of all blocks assembled in one
+        :meth:`StaticsModel.add_blocks_columns`, the regions and ``d*`` only when first asked for.
+        The result is equal in every observable way to the block-by-block one (elements, occupancy,
+        contacts, components, regions, ``d*``, the model's arrays, holds).
+
+        Raises:
+            PlacementError, ValueError: as the first :meth:`place` that would fail raises.
+        """
+        items = list(blocks)
+        if not items:
+            return self
+        n_robots = len(self.holds)
+        w, h = self.width, self.height
+        stride = self._occ.shape[1] * 2
+        kernel = self.physics.kernel
+        offsets: list[tuple[int, int]] = []
+        tabs: list[_ShapeTables] = []
+        fits = True
+        for it in items:
+            held = it.held_by
+            if held is not None and not 0 <= held < n_robots:
+                fits = False
+            dx, dy = int(it.offset[0]), int(it.offset[1])
+            tab = _shape_tables(it.shape, kernel, stride)
+            x0, x1, y0, y1 = tab.bbox
+            if x0 + dx < 0 or x1 + dx >= w or y0 + dy < 0 or y1 + dy >= h:
+                fits = False
+            offsets.append((dx, dy))
+            tabs.append(tab)
+        n_new = len(items)
+        ng = self.n_grounds
+        e0 = len(self.elements)
+        n_cell = [len(t.cell_flat) for t in tabs]
+        n_side = [len(t.across_flat) for t in tabs]
+        n_vert = [len(t.vertex_flat) for t in tabs]
+        lens = [a + b + c for a, b, c in zip(n_cell, n_side, n_vert)]
+        bases = [(dx + _GUARD) * stride + (dy + _GUARD) * 2 for dx, dy in offsets]
+        index = np.concatenate([t.lookup for t in tabs]) + np.repeat(bases, lens)
+        kind = np.concatenate([t.lookup_kind for t in tabs])
+        owner_eid = np.repeat(np.arange(e0, e0 + n_new), lens)
+        is_cell = kind == 0
+        cell_idx = index[is_cell]
+        cell_eid = owner_eid[is_cell]
+        occ = self._occ.copy()
+        flat = occ.reshape(-1)
+        if fits and (flat[cell_idx] != _EMPTY).any():
+            fits = False
+        if fits:
+            flat[cell_idx] = cell_eid
+            fits = bool((flat[cell_idx] == cell_eid).all())  # no two new blocks share a cell
+        if not fits:  # the first placement that fails raises, exactly as block by block
+            s = self
+            for it in items:
+                s = s.place(it.shape, it.offset, held_by=it.held_by, friction=it.friction).structure
+            return s  # pragma: no cover - the loop above raises
+        # interfaces: outer sides facing an older element; vertex touches of older elements
+        found = flat[index].astype(np.int64)
+        older = (found >= 0) & (found < owner_eid)
+        sel = np.flatnonzero(older & (kind == 1))  # positions of the interfaces in `index`
+        side_owner = owner_eid[sel] - e0
+        sup_elem = found[sel]
+        q = np.bincount(side_owner, minlength=n_new)
+        # geometry of every interface: its shape's precomputed columns, translated
+        shifts = [(dx + 0.5 * dy, lattice.SQRT3_2 * dy) for dx, dy in offsets]
+        shift = np.array(shifts, dtype=np.float64).reshape(n_new, 2)
+        # row of each interface in the blocks' stacked side tables: its position in `index`, minus
+        # where its block starts there and the block's cells, plus where the block's sides start
+        adj_list, side_at, index_at = [], 0, 0
+        for ns, ln, nc in zip(n_side, lens, n_cell):
+            adj_list.append(side_at - index_at - nc)
+            side_at += ns
+            index_at += ln
+        adj = np.array(adj_list, dtype=np.int64)
+        geo = np.concatenate([t.columns for t in tabs])[sel + adj[side_owner]]  # [Q, 38]
+        own = geo[:, 0:18].reshape(-1, 6, 3)
+        sq = shift[side_owner]
+        own[..., 2] += sq[:, 0, None] * geo[:, 18:24] - sq[:, 1, None] * geo[:, 24:30]
+        frames = geo[:, 30:38]
+        frames[:, 4:6] += sq
+        frames[:, 6:8] += sq
+        phys = self.physics
+        mass = np.array([phys.density * it.shape.n_cells for it in items], dtype=np.float64)
+        mu = np.array([phys.friction if it.friction is None else it.friction for it in items], dtype=np.float64)
+        centroid = np.array(
+            [(float(t.centroid[0]) + sx, float(t.centroid[1]) + sy) for t, (sx, sy) in zip(tabs, shifts)]
+        ).reshape(n_new, 2)
+        sup_block = np.where(sup_elem >= ng, sup_elem - ng, -1)
+        model = self.model.add_blocks_columns(
+            mass, centroid, mu, q, own.reshape(-1, 3), frames[:, 0:2], frames[:, 2:4],
+            frames[:, 4:8].reshape(-1, 2, 2), sup_elem, sup_block,
+        )
+        # elements: all cells in one array, each block's a read-only view
+        cells = np.concatenate([it.shape.cells for it in items])
+        cells[:, :2] += np.repeat(np.array(offsets, dtype=np.int64).reshape(n_new, 2), n_cell, axis=0)
+        cells.setflags(write=False)
+        ends = np.cumsum(n_cell).tolist()
+        elements = list(self.elements)
+        for i, it in enumerate(items):
+            elements.append(Element(it.shape, offsets[i], cells[ends[i] - n_cell[i] : ends[i]], it.friction))
+        # touches, components, contacts and holds, block by block (they depend on the order)
+        vmask = older & (kind == 2)
+        v_owner = (owner_eid[vmask] - e0).tolist()
+        v_elem = found[vmask].tolist()
+        touch_sets: list[set[int]] = [set() for _ in range(n_new)]
+        for i, e in zip(v_owner, v_elem):
+            touch_sets[i].add(e)
+        sup_list = sup_elem.tolist()
+        if_end = np.cumsum(q).tolist()
+        comp = list(self._component)
+        contacts = list(self._contacts)
+        holds = list(self.holds)
+        supports: list[list[int]] = []
+        touchings: list[tuple[int, ...]] = []
+        for i, it in enumerate(items):
+            eid = e0 + i
+            touching = tuple(sorted(touch_sets[i]))
+            comp.append(eid)
+            if touching:
+                _merged(comp, eid, touching)
+                contacts.extend([(e, eid) for e in touching])
+            touchings.append(touching)
+            supports.append(sup_list[if_end[i] - int(q[i]) : if_end[i]])
+            if it.held_by is not None:
+                holds[it.held_by] = eid - ng
+        region, region_points, dstar = self._regions()
+        s = self._copy()
+        s.model = model
+        s.elements = tuple(elements)
+        s._set_occ(occ)
+        s._component = tuple(comp)
+        s._contacts = tuple(contacts)
+        s.holds = tuple(holds)
+        s._pending = _PendingRegions(region, region_points, dstar, tuple(tabs), shift, tuple(supports), tuple(touchings))
+        return s
 
     def preview(self, shape: Shape, offset: tuple[int, int]) -> Preview:
         """What placing ``shape`` at ``offset`` would do, without building the new structure (no LP,
@@ -525,54 +865,45 @@ class Structure:
         Raises:
             PlacementError: out of bounds or collision.
         """
-        return self._analyse(shape, offset, None).preview
+        an = self._analyse(shape, offset, None)
+        centroid = an.tables.centroid + np.array([an.shift_x, an.shift_y])
+        return Preview(an.n_sides, an.closer, an.region, an.touching, an.dstar, an.connected, centroid)
 
     def _analyse(self, shape: Shape, offset: tuple[int, int], friction: float | None) -> _Analysis:
-        element = Element.at(shape, offset, friction)
-        status = self.check_cells(element.cells)
-        if status is not PlacementStatus.OK:
-            raise PlacementError(status, f"the block is {status.value.replace('_', ' ')}")
-        tab = _shape_tables(shape, self.physics.kernel)
-        dx, dy = element.offset
-        shift_xy = lattice.lattice_to_xy(np.array([[dx, dy]]))[0]
-        g = _GUARD
-        across = tab.across
-        touched = self._occ[across[:, 0] + (dx + g), across[:, 1] + (dy + g), across[:, 2]]
+        dx, dy = int(offset[0]), int(offset[1])
+        tab = self._tables(shape)
+        x0, x1, y0, y1 = tab.bbox
+        if x0 + dx < 0 or x1 + dx >= self.width or y0 + dy < 0 or y1 + dy >= self.height:
+            raise PlacementError(PlacementStatus.OUT_OF_BOUNDS, "the block is out of bounds")
+        found = self._flat[tab.lookup + self._base(dx, dy)]
+        n_cells, n_sides_all = len(tab.cell_flat), len(tab.across_flat)
+        if (found[:n_cells] != _EMPTY).any():
+            raise PlacementError(PlacementStatus.COLLISION, "the block is collision")
+        element = Element.at(shape, (dx, dy), friction)
+        sx = dx + 0.5 * dy
+        sy = lattice.SQRT3_2 * dy
+        touched = found[n_cells : n_cells + n_sides_all]
         contact = np.flatnonzero(touched >= 0)
         sup_elem = touched[contact].astype(np.int64)
-        n_sides = np.bincount(shape.side_orientation[contact], minlength=6).astype(np.int64)
-        vc = tab.vertex_cells
-        ids = self._occ[vc[:, 0] + (dx + g), vc[:, 1] + (dy + g), vc[:, 2]]
-        touching = tuple(int(e) for e in np.unique(ids[ids >= 0]))
+        n_sides = np.bincount(tab.orientation[contact], minlength=6)
+        ids = found[n_cells + n_sides_all :]
+        touching = tuple(sorted(set(ids[ids >= 0].tolist())))
         # connection after the placement: the touched components merge with the new block
-        ground_comp = self._component[: self.n_grounds]
-        merged = {int(self._component[e]) for e in touching}
-        joined = np.array([c in merged for c in ground_comp.tolist()], dtype=bool)
-        connected = self.n_grounds > 0 and (
-            bool(joined.all()) or (not joined.any() and bool((ground_comp == ground_comp[0]).all()))
-        )
+        comp = self._component
+        ng = self.n_grounds
+        merged = {comp[e] for e in touching}
+        joined = [comp[g] in merged for g in range(ng)]
+        connected = ng > 0 and (all(joined) or (not any(joined) and all(c == comp[0] for c in comp[:ng])))
         # regions and d*
-        side_regions = [int(self._region[e]) for e in sup_elem.tolist() if self._region[e] >= 0]
-        vert_regions = [int(self._region[e]) for e in touching if self._region[e] >= 0]
-        region = min(side_regions) if side_regions else (min(vert_regions) if vert_regions else -1)
+        regions, region_points, dstar = self._regions()
+        region = _region_of(regions, sup_elem.tolist(), touching)
+        pts = tab.vertex_xy + np.array([sx, sy])
         closer = False
-        pts = tab.vertex_xy + shift_xy
-        dstar = self.dstar
         if region >= 0:
-            dstar = self.dstar.copy()
-            for i, other in enumerate(self._region_points):
-                if i == region:
-                    continue
-                d = _min_distance(pts, other)
-                if d < dstar[region, i] - CLOSER_TOLERANCE:
-                    closer = True
-                    dstar[region, i] = dstar[i, region] = d
-            if closer:
-                dstar = _relax(dstar)
-            dstar.setflags(write=False)
-        centroid = tab.centroid + shift_xy
-        pv = Preview(n_sides, closer, region, touching, dstar, connected, centroid)
-        return _Analysis(element, tab, contact, sup_elem, shift_xy, pts, pv)
+            dstar, closer = _dstar_after(dstar, region, pts, region_points)
+        return _Analysis(
+            element, tab, contact, sup_elem, sx, sy, pts, n_sides, closer, region, touching, dstar, connected
+        )
 
     def relative_offset(self, support: int, support_side: int, shape: Shape, new_side: int, k: int) -> tuple[int, int]:
         """Offset placing ``shape``'s side ``new_side`` (orientation ``k``) against side

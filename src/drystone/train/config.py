@@ -92,6 +92,8 @@ class TrainConfig:
         exit_dataset: expert iteration: most labelled states kept (the oldest are dropped).
         exit_value_coef: expert iteration: weight of the value loss.
         exit_seed_plans: expert iteration: label the empty task of every gap before the first iteration.
+        exit_jobs: expert iteration: worker processes that plan the labels in parallel (1: plan in
+            the training process; 2 uses both cores of a 2-core machine); the labels are the same.
         seed: seed of everything (network initialisation, episodes, actions, sampling).
         threads: torch intra-op threads.
         device: ``"auto"`` (CUDA when available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``
@@ -141,6 +143,7 @@ class TrainConfig:
     exit_dataset: int = 20_000
     exit_value_coef: float = 0.5
     exit_seed_plans: bool = True
+    exit_jobs: int = 1
     seed: int = 0
     threads: int = 2
     device: str = "auto"
@@ -168,7 +171,7 @@ class TrainConfig:
         if self.algo == "exit":
             if self.demos != "none":
                 raise ConfigError("algo=exit labels its own states with the planner: set demos=none")
-            for name in ("exit_rollouts", "exit_dataset"):
+            for name in ("exit_rollouts", "exit_dataset", "exit_jobs"):
                 if getattr(self, name) < 1:
                     raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
             if self.exit_updates < 0:

@@ -39,9 +39,12 @@ the labelling's planner calls, seconds and LP solves), ``eval.csv`` as for every
 from __future__ import annotations
 
 import json
+import multiprocessing
 import random
+import signal
 import time
 from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -56,7 +59,8 @@ from drystone.agents.exit import ExItBatch, ExpertIteration
 from drystone.envs.central import AssemblyEnv
 from drystone.envs.parallel import AssemblyParallelEnv
 from drystone.game import BuildState, apply, next_robot
-from drystone.plan.planner import move_action, plan
+from drystone.plan.planner import move_action, plan_moves
+from drystone.plan.search import Move
 from drystone.sim.atomic import write_atomic
 from drystone.sim.episode import Action
 from drystone.tasks.layouts import make_gap
@@ -112,6 +116,11 @@ def state_key(state: BuildState, mode: str) -> StateKey:
     return (grounds, state.task.start_ground, frozenset(blocks), holds, state.robot, last)
 
 
+def _ignore_interrupts() -> None:
+    """Worker processes leave Ctrl-C to the trainer (which stops at the next state boundary)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class PlannerLabels:
     """Labels states with the planner (step 2 of the module docstring), cached by :func:`state_key`.
 
@@ -124,16 +133,65 @@ class PlannerLabels:
         seed: the planner's seed.
     """
 
-    def __init__(self, env: AssemblyEnv | AssemblyParallelEnv, budget: float, algorithm: str, seed: int) -> None:
+    def __init__(self, env: AssemblyEnv | AssemblyParallelEnv, budget: float, algorithm: str, seed: int,
+                 jobs: int = 1) -> None:
         self.env = env
         self.budget = budget
         self.algorithm = algorithm
         self.seed = seed
+        self.jobs = jobs
         self.cache: dict[StateKey, Label] = {}
         self.planned = 0
         self.solved = 0
         self.seconds = 0.0
         self.lp_solves = 0
+        self._ready: dict[tuple[StateKey, float], tuple[tuple[Move, ...] | None, int, float]] = {}
+        self._pool: ProcessPoolExecutor | None = None
+        self.prefetched = 0
+        """States planned by the worker processes (diagnostics; not saved)."""
+
+    def _plan_args(self, state: BuildState) -> tuple[Any, ...]:
+        cfg = self.env.config
+        return (state.structure, cfg.block_shapes, cfg.mode, state.task.start_ground, self.budget, self.seed,
+                self.algorithm, max(cfg.max_blocks - state.steps, 0), state.robot)
+
+    def prefetch(self, states: list[BuildState], stop: Callable[[], bool] = lambda: False,
+                 tick: Callable[[], None] = lambda: None) -> None:
+        """Plan the not yet labelled ``states`` in ``jobs`` worker processes (nothing when ``jobs`` is
+        1); :meth:`label` then takes their plans instead of planning.  A state's plan depends only on
+        the state, the budget, the seed and the search, so the labels are those of ``jobs=1`` (while
+        the searches end within their budget); states that an earlier plan labels for free are planned
+        for nothing.  Returns early when ``stop()`` turns true (what is done is kept); ``tick()`` after
+        every planned state."""
+        if self.jobs <= 1:
+            return
+        mode = self.env.config.mode
+        todo: dict[tuple[StateKey, float], BuildState] = {}
+        for st in states:
+            k = (state_key(st, mode), self.budget)
+            if k[0] not in self.cache and k not in self._ready and k not in todo:
+                todo[k] = st
+        if len(todo) < 2:
+            return
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(self.jobs, mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=_ignore_interrupts)
+        futures = {self._pool.submit(plan_moves, *self._plan_args(st)): k for k, st in todo.items()}
+        pending = set(futures)
+        while pending and not stop():
+            done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            for f in done:
+                self._ready[futures[f]] = f.result()
+                self.prefetched += 1
+                tick()
+        for f in pending:
+            f.cancel()
+
+    def close(self) -> None:
+        """Shut the worker processes down (a later :meth:`prefetch` starts new ones)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
 
     def label(self, state: BuildState) -> Label:
         """The label of ``state`` (planned on first use; the states of the plan are labelled too)."""
@@ -143,20 +201,18 @@ class PlannerLabels:
         if got is not None:
             return got
         left = cfg.max_blocks - state.steps
-        t0 = time.perf_counter()
-        result = plan(state.structure, cfg.block_shapes, cfg.mode, state.task.start_ground, self.budget,
-                      self.seed, self.algorithm, max(left, 0), robot=state.robot)
+        ready = self._ready.pop((key, self.budget), None)
+        moves, lp, secs = ready if ready is not None else plan_moves(*self._plan_args(state))
         self.planned += 1
-        self.seconds += time.perf_counter() - t0
-        self.lp_solves += result.lp_solves
-        found = result.plan
-        if found is None or left <= 0:
+        self.seconds += secs
+        self.lp_solves += lp
+        if moves is None or left <= 0:
             self.cache[key] = Label(None, 0.0)
             return self.cache[key]
         self.solved += 1
         aset, shapes = self.env.action_set, cfg.block_shapes
         st = state
-        for move in found.moves:
+        for move in moves:
             k = state_key(st, cfg.mode)
             self.cache.setdefault(k, Label(move_action(aset, st.structure, move), 1.0))
             t = apply(st.structure, Action.place(move.robot, shapes[move.shape], move.offset),
@@ -308,7 +364,7 @@ class ExItTrainer(RunBase):
             learner.value_coef = cfg.exit_value_coef
             self.apprentices.append(learner.to(cfg.torch_device()))
         self._act = learner_act(self.observer, self.apprentices)
-        self.labels = PlannerLabels(self.env, cfg.exit_label_budget, cfg.exit_label_algo, cfg.seed)
+        self.labels = PlannerLabels(self.env, cfg.exit_label_budget, cfg.exit_label_algo, cfg.seed, cfg.exit_jobs)
         self.datasets = [LabelledStates(self.observer.codec, cfg.exit_dataset) for _ in range(self.n_agents)]
         self.rng = np.random.default_rng(episode_seed)
         self.batch_rng = np.random.default_rng(batch_seed)
@@ -360,6 +416,11 @@ class ExItTrainer(RunBase):
         else:
             self.env.np_random = gen
 
+    def close(self) -> None:
+        """Close the log files and the labelling's worker processes."""
+        self.labels.close()
+        super().close()
+
     def request_stop(self) -> None:
         """End the run at the next state boundary (a rollout, a planned state, a gradient step), with a
         checkpoint; the interrupted iteration's work so far is kept."""
@@ -393,6 +454,13 @@ class ExItTrainer(RunBase):
         if self._callback is not None:
             self._callback(self)
 
+    def _turn(self, state: BuildState) -> BuildState:
+        """``state`` as the planner labels it: in the decentralized game, the round's state as the
+        centralized game sees it (the robot whose turn it is acts)."""
+        if self.decentral:
+            return BuildState(state.structure, state.task, next_robot(state.structure), state.steps)
+        return state
+
     def _add(self, state: BuildState, seen: list[dict[str, np.ndarray]]) -> None:
         """Label ``state`` and add it to the dataset(s) (the labels of the plan's states too).
 
@@ -400,9 +468,7 @@ class ExItTrainer(RunBase):
             seen: the environment observation dict of each apprentice in ``state`` (one; one per robot
                 when decentralized).
         """
-        turn = state
-        if self.decentral:  # the round's state as the centralized game sees it: the robot to act
-            turn = BuildState(state.structure, state.task, next_robot(state.structure), state.steps)
+        turn = self._turn(state)
         key = state_key(turn, self.env.config.mode)
         if key in self.datasets[0]:
             return
@@ -427,11 +493,15 @@ class ExItTrainer(RunBase):
             budget = self.labels.budget
             self.labels.budget = max(budget, cfg.exit_seed_budget)
             try:
+                starts = []
                 for g in self.train_gaps:
+                    task = make_gap(self.env.config.layout, g)
+                    starts.append(BuildState(task.structure, task, -1 if self.decentral else 0, 0))
+                self.labels.prefetch([self._turn(st) for st in starts], lambda: self._stop,
+                                     lambda: self._tick("label"))
+                for st in starts:
                     if self._stop:
                         return False
-                    task = make_gap(self.env.config.layout, g)
-                    st = BuildState(task.structure, task, -1 if self.decentral else 0, 0)
                     self._add(st, self._observe(st))
                     self._tick("label")
             finally:
@@ -451,6 +521,7 @@ class ExItTrainer(RunBase):
             visited += self._rollout()
             self._tick("rollout")
         t_label = time.perf_counter()
+        self.labels.prefetch([self._turn(st) for st, _ in visited], lambda: self._stop, lambda: self._tick("label"))
         for st, seen in visited:
             if self._stop:
                 return False
