@@ -131,7 +131,7 @@ def test_interleaving_finds_the_short_bridge_and_counts_every_search():
     first = _beam(cfg, task, 0).search(task.structure, 60.0)
     assert isinstance(first, Plan) and first.n_blocks > 10
     solver = StaticsSolver()
-    inter = Interleaved([_beam(cfg, task, 0), _beam(cfg, task, 1)], (2.0, 1.0)).search(task.structure, 60.0,
+    inter = Interleaved([_beam(cfg, task, 0), _beam(cfg, task, 1)], (3.0, 1.0)).search(task.structure, 60.0,
                                                                                        solver=solver)
     assert isinstance(inter, Plan) and inter.n_blocks <= 5
     assert inter.stats.lp_solves > solver.solves  # the second search's own solver counted too

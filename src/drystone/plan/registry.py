@@ -72,7 +72,7 @@ tried in order after them.  The first two backtrack out of dead ends (an arch th
 but cannot stand without robots) instead of giving up: together they bridge every gap of exp 5.3
 (1–19), exp 5.1 (1–10) and exp 5.2 (1–7); the others are fallbacks for other tasks."""
 
-INTERLEAVED_SHARES: tuple[float, ...] = (2.0, 1.0)
+INTERLEAVED_SHARES: tuple[float, ...] = (3.0, 1.0)
 """LP-solve shares of the portfolio's first beam searches, run side by side (:class:`~drystone.plan.search.Interleaved`):
 the first weighting is the better one on most gaps; the second finds much shorter bridges where the
 first takes a long way round (exp 5.2 gap 3: 5 blocks instead of 15; exp 5.3 gap 10: 8 instead of 10)."""

@@ -158,6 +158,9 @@ class Expander:
             (higher first; e.g. a policy's probabilities): candidates are built and checked in this
             order instead of the heuristic's (ties broken by the heuristic), so a search guided by a
             good policy spends its LP solves on the policy's choices.
+        pruned: optional table of pruning verdicts (state key → stands, the acting robot's force), shared
+            by searches over the same task (:class:`Interleaved`) so that no state's pruning LP is solved
+            twice.
     """
 
     shapes: Sequence[Shape]
@@ -167,6 +170,7 @@ class Expander:
     seed: int = 0
     solver: StaticsSolver = field(default_factory=StaticsSolver)
     rank: Callable[[Structure, int, list[Move]], Sequence[float]] | None = None
+    pruned: dict[tuple[object, ...], tuple[bool, tuple[float, float]]] | None = None
     generated: int = 0
     merged: int = 0
     best_dstar: float = math.inf
@@ -287,13 +291,20 @@ class Expander:
             return Child(child, nxt, move, float(c.cheap[q]), t.structure)
         # pruning: will it stand when the next robot lets go (only the new block held)?
         after = child.release(nxt) if child.holds[nxt] >= 0 else child
-        res = after.stability(self.solver, forces=True)
-        self._remember(self._state_key(after), res.stable)
-        if not res.stable:
+        akey = self._state_key(after)
+        known = self.pruned.get(akey) if self.pruned is not None else None
+        if known is None:
+            res = after.stability(self.solver, forces=True)
+            known = (res.stable, res.robot_force(robot) if res.stable else (0.0, 0.0))
+            if self.pruned is not None:
+                self.pruned[akey] = known
+        stable, robot_force = known
+        self._remember(akey, stable)
+        if not stable:
             return None
         fx, fy = child.physics.robot_max_force
         force_limit = max(min(fx, fy), 1e-9)
-        force = max(abs(v) for v in res.robot_force(robot)) / force_limit
+        force = max(abs(v) for v in robot_force) / force_limit
         self.max_force = max(self.max_force, force * force_limit)
         return Child(child, nxt, move, float(c.cheap[q]) + self.heuristic.force * force)
 
@@ -461,14 +472,16 @@ class BeamSearch:
     def steps(
         self, start: Structure, time_budget: float = 60.0, node_budget: int = 100_000,
         solver: StaticsSolver | None = None, robot: int = 0,
+        pruned: dict[tuple[object, ...], tuple[bool, tuple[float, float]]] | None = None,
     ) -> Generator[None, None, Plan | SearchStats]:
         """:meth:`search` one beam level at a time: the generator yields after every level and returns
-        the search's result (how :class:`Interleaved` runs several searches side by side)."""
+        the search's result (how :class:`Interleaved` runs several searches side by side; ``pruned``:
+        their shared table of pruning verdicts, :class:`Expander`)."""
         solver = solver or StaticsSolver()
         lp0 = solver.solves
         t0 = time.perf_counter()
         ex = Expander(self.shapes, self.mode, self.heuristic, self.start_ground % max(1, start.n_grounds),
-                      self.seed, solver)
+                      self.seed, solver, pruned=pruned)
         ex.best_dstar = float(start.dstar.max()) if start.n_grounds > 1 else 0.0
         seen: set[tuple[object, ...]] = {ex.key(start, robot)}
         nodes = 0
@@ -513,11 +526,12 @@ class BeamSearch:
 class Interleaved:
     """Beam searches run side by side, one level at a time, the first plan winning: each next level
     goes to the search that has used the fewest LP solves relative to its ``share`` (so with shares
-    2 and 1 the first search gets two thirds of the solves while both run).  A weighting that needs
+    3 and 1 the first search gets three quarters of the solves while both run).  A weighting that needs
     few solves on a task wins there, without the others' dead ends being paid for in full first.
 
-    Each search keeps its own LP solver (the first uses the one given); the result's stats add up
-    every search's effort.
+    Each search keeps its own LP solver (the first uses the one given); they share their pruning
+    verdicts (a state one search has checked costs the other nothing); the result's stats add up every
+    search's effort.
     """
 
     searches: Sequence[BeamSearch]
@@ -533,7 +547,9 @@ class Interleaved:
         solvers = [solver or StaticsSolver()] + [StaticsSolver() for _ in range(n - 1)]
         start_solves = [sv.solves for sv in solvers]
         t0 = time.perf_counter()
-        live = {i: self.searches[i].steps(start, time_budget, solver=solvers[i], robot=robot) for i in range(n)}
+        pruned: dict[tuple[object, ...], tuple[bool, tuple[float, float]]] = {}
+        live = {i: self.searches[i].steps(start, time_budget, solver=solvers[i], robot=robot, pruned=pruned)
+                for i in range(n)}
         ended: dict[int, SearchStats] = {}
         while live:
             i = min(live, key=lambda j: ((solvers[j].solves - start_solves[j]) / shares[j], j))

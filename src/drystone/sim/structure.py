@@ -381,6 +381,7 @@ class Structure:
         "_contacts",
         "_dstar",
         "_flat",
+        "_memo",
         "_occ",
         "_pending",
         "_region",
@@ -410,6 +411,7 @@ class Structure:
     _region_points: tuple[FloatArray, ...]  # [k_i, 2] cartesian vertices of region i's elements
     _dstar: FloatArray  # [G, G] (see dstar)
     _pending: _PendingRegions | None  # regions and d* not computed yet (place_all)
+    _memo: dict[tuple[int, int, int], tuple[Shape, _Analysis]] | None  # previews, for place()
     _component: tuple[int, ...]  # lowest element id of each element's touch component
 
     @classmethod
@@ -430,6 +432,7 @@ class Structure:
         s._dstar = np.zeros((0, 0))
         s._dstar.setflags(write=False)
         s._pending = None
+        s._memo = None
         s._component = ()
         s.obstacles = np.zeros((0, 3), dtype=np.int64)
         s._contacts = ()
@@ -462,6 +465,7 @@ class Structure:
         s._component, s._contacts, s._flat, s._occ = self._component, self._contacts, self._flat, self._occ
         s._region, s._region_points, s._dstar, s.elements = self._region, self._region_points, self._dstar, self.elements
         s._pending = self._pending
+        s._memo = None
         s.height, s.holds, s.model, s.n_grounds = self.height, self.holds, self.model, self.n_grounds
         s.obstacles, s.physics, s.width = self.obstacles, self.physics, self.width
         return s
@@ -675,7 +679,13 @@ class Structure:
         """
         if held_by is not None and not 0 <= held_by < len(self.holds):
             raise ValueError(f"robot {held_by} does not exist (the structure has {len(self.holds)} robots)")
-        an = self._analyse(shape, offset, friction)
+        an = None
+        if friction is None and self._memo is not None:  # previewed: the analysis is already made
+            got = self._memo.get((id(shape), int(offset[0]), int(offset[1])))
+            if got is not None and got[0] is shape:
+                an = got[1]
+        if an is None:
+            an = self._analyse(shape, offset, friction)
         element, tab, contact = an.element, an.tables, an.contact
         eid = len(self.elements)
         ng = self.n_grounds
@@ -866,6 +876,11 @@ class Structure:
             PlacementError: out of bounds or collision.
         """
         an = self._analyse(shape, offset, None)
+        if self._memo is None:
+            self._memo = {}
+        # kept for a place() of the same block on this structure (a planner previews, then builds the
+        # best candidates); the analysis depends only on this structure, which never changes
+        self._memo[(id(shape), int(offset[0]), int(offset[1]))] = (shape, an)
         centroid = an.tables.centroid + np.array([an.shift_x, an.shift_y])
         return Preview(an.n_sides, an.closer, an.region, an.touching, an.dstar, an.connected, centroid)
 
