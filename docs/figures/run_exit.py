@@ -8,7 +8,8 @@ stopping and running the command again continues every unfinished trial from its
 the finished ones); ``--jobs`` trials run at once, one torch thread each.  At the end the runs are
 condensed into ``exit-data.json`` (committed: a clean clone redraws without the runs), the per-bucket
 table ``exit-tables.md`` and the figure ``learning-exit.png`` (stacked success bars per gap bucket, as
-the thesis's Fig. 25/31).  The generalisation row trains on gaps 1–12 only (``train_gaps``) and is
+the thesis's Fig. 25/31).  With ``--only ROW`` only that row's results are replaced in
+``exit-data.json``; the other rows keep theirs.  The generalisation row trains on gaps 1–12 only (``train_gaps``) and is
 evaluated, like every row, on every gap of its task.
 """
 
@@ -82,6 +83,11 @@ def main() -> int:
                 print(f"[{i}/{len(todo)}] {name}: {status}, {dt / 60:.1f} min "
                       f"(grid {(time.perf_counter() - t0) / 60:.1f} min)", flush=True)
         data = condense(Path(args.root))
+        if args.only is not None and DATA.exists():
+            # one row rerun: the other rows keep their committed results (their runs need not be here)
+            old = json.loads(DATA.read_text())
+            data["runs"] = [r for r in old["runs"] if r["label"] != args.only] + [
+                r for r in data["runs"] if r["label"] == args.only]
         tmp = DATA.with_suffix(".json.tmp")
         tmp.write_text(json.dumps(data, separators=(",", ":")) + "\n")
         os.replace(tmp, DATA)

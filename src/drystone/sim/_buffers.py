@@ -58,3 +58,19 @@ class Flat:
         store.data[self.n : end] = rows
         store.used = end
         return Flat(store, end)
+
+    def reserve(self, k: int) -> tuple[Flat, npt.NDArray[np.generic]]:
+        """A new view with ``k`` more rows, and those rows (``[k, *row_shape]``, uninitialised) to
+        fill in before the new view is read; this view is unchanged."""
+        store = self._store
+        n = self.n
+        end = n + k
+        data = store.data
+        if store.used != n or end > len(data):
+            cap = 2 * end if end > 8 else 16
+            new = np.empty((cap, *data.shape[1:]), dtype=data.dtype)
+            new[:n] = data[:n]
+            store = _Store(new, n)
+            data = new
+        store.used = end
+        return Flat(store, end), data[n:end]

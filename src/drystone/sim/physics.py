@@ -289,8 +289,11 @@ class StaticsModel:
 
     def _copy(self) -> StaticsModel:
         new = StaticsModel.__new__(StaticsModel)
-        for name in StaticsModel.__slots__:
-            setattr(new, name, getattr(self, name))
+        new._blocks, new._iface_f, new._iface_i, new._rows = self._blocks, self._iface_f, self._iface_i, self._rows
+        new.col_start, new.n_blocks, new.n_cols, new.n_interfaces = (
+            self.col_start, self.n_blocks, self.n_cols, self.n_interfaces
+        )
+        new.n_rows, new.nnz, new.row_index, new.value = self.n_rows, self.nnz, self.row_index, self.value
         return new
 
     # Views of the flat arrays (read-only; never write into them).
@@ -428,7 +431,7 @@ class StaticsModel:
 
         Args:
             mass, cx, cy, friction: the block's mass, centroid and μ.
-            own: ``[6 q, 3]`` owner-row coefficients of its columns.
+            own: ``[6 q, 3]`` (or ``[q, 6, 3]``) owner-row coefficients of its columns.
             frames: ``[q, 8]`` ``n̂, t̂, p1, p2`` of each interface.
             support_elements, support_blocks: ``q`` element ids and block indices (-1: ground).
         """
@@ -436,57 +439,75 @@ class StaticsModel:
         n_col = 6 * q
         r0 = self.n_rows
         nnz = self.nnz
-        n_sup = sum(1 for v in support_blocks if v >= 0)
+        n_sup = len([v for v in support_blocks if v >= 0])
+        new = self._copy()
         # Every column has 7 entry slots: 3 in the support's equality rows (only when the support is
-        # a block), 3 in the owner's equality rows, 1 in its friction row.
-        rows = np.empty((n_col, 7), dtype=np.int32)
-        if n_sup:
+        # a block), 3 in the owner's equality rows, 1 in its friction row.  When all supports are
+        # blocks (or none is) every column has the same entries: written straight into the buffers.
+        if n_sup == q or n_sup == 0:
+            per = 7 if n_sup else 4
+            o = per - 4  # first owner slot
+            new.row_index, ri = self.row_index.reserve(per * n_col)
+            new.value, va = self.value.reserve(per * n_col)
+            new.col_start, cs = self.col_start.reserve(n_col)
+            if q:
+                rows = ri.reshape(n_col, per)
+                vals = va.reshape(n_col, per)
+                own6 = own.reshape(q, 6, 3)  # (a view: own may be a [q, 6, 3] view of a wider array)
+                np.add(_owner_rows(n_col), r0, out=rows[:, o:])
+                vals.reshape(q, 6, per)[:, :, o : o + 3] = own6
+                vals[:, o + 3] = 1.0
+                vals[::3, o + 3] = -friction
+                if n_sup:
+                    first = cast(FloatArray, self._blocks.array[support_blocks, 0])
+                    rows.reshape(q, 6, 7)[:, :, 0:3] = first[:, None, None] + _ARANGE3
+                    np.negative(own6, out=vals.reshape(q, 6, 7)[:, :, 0:3])
+                np.add(_column_steps(n_col, per), nnz, out=cs)
+            n_entries = per * n_col
+        else:
+            rows = np.empty((n_col, 7), dtype=np.int32)
             block_rows = self._blocks.array
-            first = [int(block_rows[v, 0]) if v >= 0 else 0 for v in support_blocks]
-            np.add(np.repeat(np.array(first, dtype=np.int32), 6)[:, None], _ARANGE3_32, out=rows[:, 0:3])
-        else:
-            rows[:, 0:3] = 0
-        np.add(_owner_rows(n_col), r0, out=rows[:, 3:7])
-        vals = np.empty((n_col, 7), dtype=np.float64)
-        np.negative(own, out=vals[:, 0:3])
-        vals[:, 3:6] = own
-        vals[:, 6] = 1.0
-        vals[::3, 6] = -friction
-        if n_sup == q:  # (also q == 0)
-            idx = rows.reshape(-1)
-            val = vals.reshape(-1)
-            starts = _column_steps(n_col, 7) + nnz
-        elif n_sup == 0:
-            idx = rows[:, 3:].reshape(-1)
-            val = vals[:, 3:].reshape(-1)
-            starts = _column_steps(n_col, 4) + nnz
-        else:
+            first_l = [int(block_rows[v, 0]) if v >= 0 else 0 for v in support_blocks]
+            np.add(np.repeat(np.array(first_l, dtype=np.int32), 6)[:, None], _ARANGE3_32, out=rows[:, 0:3])
+            np.add(_owner_rows(n_col), r0, out=rows[:, 3:7])
+            vals = np.empty((n_col, 7), dtype=np.float64)
+            own = own.reshape(n_col, 3)
+            np.negative(own, out=vals[:, 0:3])
+            vals[:, 3:6] = own
+            vals[:, 6] = 1.0
+            vals[::3, 6] = -friction
             has_sup = np.repeat(np.array(support_blocks) >= 0, 6)
             keep = np.ones((n_col, 7), dtype=bool)
             keep[:, 0:3] = has_sup[:, None]
             idx = rows[keep]
-            val = vals[keep]
             counts = np.where(has_sup, 7, 4)
-            starts = nnz + np.cumsum(counts) - counts
-        new = self._copy()
-        bounds = _row_bounds(q)
+            new.col_start = self.col_start.extend(nnz + np.cumsum(counts) - counts)
+            new.row_index = self.row_index.extend(idx)
+            new.value = self.value.extend(vals[keep])
+            n_entries = len(idx)
+        n_row = EQ_ROWS_PER_BLOCK + 2 * q
+        new._rows, bounds = self._rows.reserve(n_row)
+        if n_row <= len(_BOUNDS):
+            bounds[...] = _BOUNDS[:n_row]
+        else:
+            bounds[...] = _row_bounds(q)
         bounds[1] = mass
         bounds[2] = mass * cx
-        new._rows = self._rows.extend(bounds)
-        new.col_start = self.col_start.extend(starts)
-        new.row_index = self.row_index.extend(idx)
-        new.value = self.value.extend(val)
-        new._blocks = self._blocks.extend([(r0, mass, cx, cy)])
+        new._blocks, blk = self._blocks.reserve(1)
+        blk[0] = (r0, mass, cx, cy)
         b = self.n_blocks
-        new._iface_i = self._iface_i.extend(
-            [(b, e, v) for e, v in zip(support_elements, support_blocks)] if q else _NO_IFACE
-        )
-        new._iface_f = self._iface_f.extend(frames)
+        new._iface_i, ifi = self._iface_i.reserve(q)
+        new._iface_f, iff = self._iface_f.reserve(q)
+        if q:
+            ifi[:, 0] = b
+            ifi[:, 1] = support_elements
+            ifi[:, 2] = support_blocks
+            iff[...] = frames
         new.n_blocks = b + 1
         new.n_interfaces = self.n_interfaces + q
         new.n_cols = self.n_cols + n_col
-        new.n_rows = r0 + len(bounds)
-        new.nnz = nnz + len(idx)
+        new.n_rows = r0 + n_row
+        new.nnz = nnz + n_entries
         return new
 
     def add_blocks_columns(

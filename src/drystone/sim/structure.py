@@ -169,6 +169,9 @@ class _ShapeTables:
     lookup: IntArray  # [n + m + 6 v] cell_flat, across_flat, vertex_flat in one array
     lookup_kind: IntArray  # [n + m + 6 v] 0 for a cell, 1 for an outer side, 2 for a vertex cell
     columns: FloatArray  # [m, 38] own (18), moment_x (6), moment_y (6), frames (8) side by side
+    orientation_list: tuple[int, ...]  # orientation, as Python ints
+    centroid_xy: tuple[float, float]  # centroid, as Python floats
+    probe: IntArray  # [n + m + u] cell_flat, across_flat, then the u distinct vertex cells not in the shape
 
 
 def _flat_index(cells: IntArray, stride: int) -> IntArray:
@@ -201,10 +204,16 @@ def _shape_tables(shape: Shape, kernel: float, stride: int) -> _ShapeTables:
         np.concatenate(
             [own.reshape(m, 18), dirs[..., 1], dirs[..., 0], normals, tangents, points.reshape(m, 4)], axis=1
         ),
+        tuple(int(k) for k in shape.side_orientation),
+        (float(shape.centroid[0]), float(shape.centroid[1])),
+        np.concatenate([
+            _flat_index(c, stride), _flat_index(across, stride),
+            np.setdiff1d(_flat_index(vc, stride), _flat_index(c, stride)),
+        ]),
     )
     for arr in (out.across, out.own, out.dirs, out.moment_x, out.moment_y, out.normals, out.tangents,
                 out.points, out.vertex_cells, out.vertex_xy, out.cell_flat, out.across_flat, out.vertex_flat,
-                out.frames, out.lookup, out.lookup_kind, out.columns):
+                out.frames, out.lookup, out.lookup_kind, out.columns, out.probe):
         arr.setflags(write=False)
     return out
 
@@ -269,8 +278,8 @@ class _Analysis(NamedTuple):
 
     element: Element
     tables: _ShapeTables
-    contact: IntArray  # [q] indices of the outer sides that face an element (the interfaces)
-    supports: IntArray  # [q] element id across each interface
+    contact: list[int]  # [q] indices of the outer sides that face an element (the interfaces)
+    supports: list[int]  # [q] element id across each interface
     shift_x: float  # cartesian translation of the anchor
     shift_y: float
     points: FloatArray  # [v, 2] cartesian boundary vertices of the placed block
@@ -309,12 +318,16 @@ def default_solver() -> StaticsSolver:
 
 
 def _min_distance(a: FloatArray, b: FloatArray) -> float:
-    """Smallest distance between points ``a`` ``[n, 2]`` and ``b`` ``[k, 2]`` (inf when one is empty)."""
-    if len(a) == 0 or len(b) == 0:
+    """Smallest distance between points ``a`` ``[n, 2]`` and points ``b`` given as ``[2, k]`` (x row,
+    y row; inf when one is empty)."""
+    if len(a) == 0 or b.shape[1] == 0:
         return float("inf")
-    dx = a[:, 0, None] - b[None, :, 0]
-    dy = a[:, 1, None] - b[None, :, 1]
-    return math.sqrt(float((dx * dx + dy * dy).min()))
+    dx = a[:, 0, None] - b[0]
+    dy = a[:, 1, None] - b[1]
+    dx *= dx
+    dy *= dy
+    dx += dy
+    return math.sqrt(float(dx.min()))
 
 
 def _relax(dstar: FloatArray) -> FloatArray:
@@ -340,7 +353,7 @@ def _dstar_after(
     dstar: FloatArray, region: int, points: FloatArray, region_points: Sequence[FloatArray]
 ) -> tuple[FloatArray, bool]:
     """``d*`` ``[G, G]`` after a block with boundary vertices ``points`` ``[v, 2]`` joins ``region``
-    (read-only: ``dstar`` itself when nothing changed), and whether that lowered a distance by more
+    (``region_points``: ``[2, k_i]`` per region; read-only: ``dstar`` itself when nothing changed), and whether that lowered a distance by more
     than CLOSER_TOLERANCE."""
     out = dstar
     for i, other in enumerate(region_points):
@@ -408,7 +421,7 @@ class Structure:
     _flat: Int32Array  # the same, flattened (a read-only view)
     model: StaticsModel
     _region: tuple[int, ...]  # region of every element (-1: none)
-    _region_points: tuple[FloatArray, ...]  # [k_i, 2] cartesian vertices of region i's elements
+    _region_points: tuple[FloatArray, ...]  # [2, k_i] cartesian vertices (x row, y row) of region i's elements
     _dstar: FloatArray  # [G, G] (see dstar)
     _pending: _PendingRegions | None  # regions and d* not computed yet (place_all)
     _memo: dict[tuple[int, int, int], tuple[Shape, _Analysis]] | None  # previews, for place()
@@ -571,7 +584,7 @@ class Structure:
                 if r >= 0:
                     pts = tab.vertex_xy + p.shift[i]
                     dstar, _ = _dstar_after(dstar, r, pts, points)
-                    points[r] = np.concatenate([points[r], pts])
+                    points[r] = np.concatenate([points[r], pts.T], axis=1)
                     points[r].setflags(write=False)
             self._region, self._region_points, self._dstar = tuple(region), tuple(points), dstar
             self._pending = None
@@ -620,7 +633,9 @@ class Structure:
         s._dstar = _relax(dstar)
         s._dstar.setflags(write=False)
         s._region = (*self._region, r)
-        s._region_points = (*self._region_points, pts)
+        pts_t = np.ascontiguousarray(pts.T)
+        pts_t.setflags(write=False)
+        s._region_points = (*self._region_points, pts_t)
         touching = self._touching(element)
         comp = [*self._component, eid]
         if touching:
@@ -690,18 +705,20 @@ class Structure:
         eid = len(self.elements)
         ng = self.n_grounds
         b = eid - ng
-        sup = an.supports.tolist()
+        sup = an.supports
         mu = self.physics.friction if friction is None else friction
         mass = self.physics.density * shape.n_cells
         sx, sy = an.shift_x, an.shift_y
         # translate the precomputed columns: a moment p × d gains shift × d
-        own = tab.own[contact]
-        own[..., 2] += sx * tab.moment_x[contact] - sy * tab.moment_y[contact]
-        frames = tab.frames[contact]
+        geo = tab.columns[contact]  # [q, 38]
+        own = geo[:, 0:18].reshape(-1, 6, 3)
+        own[..., 2] += sx * geo[:, 18:24] - sy * geo[:, 24:30]
+        frames = geo[:, 30:38]
         frames[:, 4:8] += (sx, sy, sx, sy)
+        cx, cy = tab.centroid_xy
         s = self._copy()
         s.model = self.model._add_one(
-            mass, float(tab.centroid[0]) + sx, float(tab.centroid[1]) + sy, mu, own.reshape(-1, 3), frames,
+            mass, cx + sx, cy + sy, mu, own, frames,
             sup, [e - ng if e >= ng else -1 for e in sup],
         )
         s.elements = (*self.elements, element)
@@ -721,7 +738,7 @@ class Structure:
         if region >= 0:
             s._dstar = an.dstar
             rp = list(self._region_points)
-            rp[region] = np.concatenate([rp[region], an.points])
+            rp[region] = np.concatenate([rp[region], an.points.T], axis=1)
             rp[region].setflags(write=False)
             s._region_points = tuple(rp)
         if held_by is not None:
@@ -890,19 +907,24 @@ class Structure:
         x0, x1, y0, y1 = tab.bbox
         if x0 + dx < 0 or x1 + dx >= self.width or y0 + dy < 0 or y1 + dy >= self.height:
             raise PlacementError(PlacementStatus.OUT_OF_BOUNDS, "the block is out of bounds")
-        found = self._flat[tab.lookup + self._base(dx, dy)]
+        # a few dozen entries: Python lists are faster than numpy here
+        # (the block's own cells are empty once it fits: its vertex cells among them touch nothing)
+        found: list[int] = self._flat[tab.probe + self._base(dx, dy)].tolist()
         n_cells, n_sides_all = len(tab.cell_flat), len(tab.across_flat)
-        if (found[:n_cells] != _EMPTY).any():
+        if found[:n_cells].count(_EMPTY) != n_cells:
             raise PlacementError(PlacementStatus.COLLISION, "the block is collision")
         element = Element.at(shape, (dx, dy), friction)
         sx = dx + 0.5 * dy
         sy = lattice.SQRT3_2 * dy
         touched = found[n_cells : n_cells + n_sides_all]
-        contact = np.flatnonzero(touched >= 0)
-        sup_elem = touched[contact].astype(np.int64)
-        n_sides = np.bincount(tab.orientation[contact], minlength=6)
-        ids = found[n_cells + n_sides_all :]
-        touching = tuple(sorted(set(ids[ids >= 0].tolist())))
+        contact = [i for i, e in enumerate(touched) if e >= 0]
+        sup_elem = [touched[i] for i in contact]
+        counts = [0] * 6
+        orientation = tab.orientation_list
+        for i in contact:
+            counts[orientation[i]] += 1
+        n_sides = np.array(counts, dtype=np.intp)
+        touching = tuple(sorted({e for e in found[n_cells + n_sides_all :] if e >= 0}))
         # connection after the placement: the touched components merge with the new block
         comp = self._component
         ng = self.n_grounds
@@ -911,7 +933,7 @@ class Structure:
         connected = ng > 0 and (all(joined) or (not any(joined) and all(c == comp[0] for c in comp[:ng])))
         # regions and d*
         regions, region_points, dstar = self._regions()
-        region = _region_of(regions, sup_elem.tolist(), touching)
+        region = _region_of(regions, sup_elem, touching)
         pts = tab.vertex_xy + np.array([sx, sy])
         closer = False
         if region >= 0:
