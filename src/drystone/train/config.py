@@ -93,7 +93,8 @@ class TrainConfig:
         exit_value_coef: expert iteration: weight of the value loss.
         exit_seed_plans: expert iteration: label the empty task of every gap before the first iteration.
         exit_jobs: expert iteration: worker processes that plan the labels in parallel (1: plan in
-            the training process; 2 uses both cores of a 2-core machine); the labels are the same.
+            the training process; 2 uses both cores of a 2-core machine); the labels are the same (a
+            script needs the ``if __name__ == "__main__":`` guard: the workers are spawned).
         seed: seed of everything (network initialisation, episodes, actions, sampling).
         threads: torch intra-op threads.
         device: ``"auto"`` (CUDA when available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``
