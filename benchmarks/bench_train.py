@@ -188,9 +188,10 @@ def bench_updates(repeats: int, warmup: int, budget_s: float) -> list[dict[str, 
 
 # ------------------------------------------------------------------------------------------ presets
 def bench(name: str, steps: int, threads: int | None = None,
-          reference: bool = False) -> dict[str, float | int | str]:
+          reference: bool = False, num_envs: int = 1) -> dict[str, float | int | str]:
     """Measure one preset (see the module docstring); ``threads`` overrides the preset's, ``reference``
-    makes SAC learners run ``_reference_update`` (the code path before the update was optimised)."""
+    makes SAC learners run ``_reference_update`` (the code path before the update was optimised),
+    ``num_envs`` collects with that many environments at once (acting batched over them)."""
     from drystone.train.presets import get_preset
     from drystone.train.trainer import Trainer
 
@@ -198,7 +199,7 @@ def bench(name: str, steps: int, threads: int | None = None,
     n_agents = 1 if cfg.training == "central" else 2
     warm = cfg.warmup
     overrides = [f"total_steps={warm + steps}", "eval_every=0", "eval_greedy_episodes=1", "eval_episodes=0",
-                 "checkpoint_every=1000000", "log_every=1000000"]
+                 "checkpoint_every=1000000", "log_every=1000000", f"num_envs={num_envs}"]
     if threads is not None:
         overrides.append(f"threads={threads}")
     short = cfg.with_overrides(overrides)
@@ -248,23 +249,23 @@ def bench(name: str, steps: int, threads: int | None = None,
         "env_steps_per_s": env_rate, "updates_per_s": upd_rate, "sample_share": timers["sample"] / learn,
         "steps_per_s_training": 1.0 / per_step, "total_steps": cfg.total_steps or 0,
         "est_minutes": (cfg.total_steps or 0) * per_step / 60.0, "wall_s": wall, "threads": short.threads,
-        "code": "old" if reference else "new",
+        "code": "old" if reference else "new", "num_envs": num_envs,
     }
 
 
 def bench_presets(names: list[str], steps: int, threads: int | None = None,
-                  reference: bool = False) -> list[dict[str, Any]]:
+                  reference: bool = False, num_envs: int = 1) -> list[dict[str, Any]]:
     """Every preset of ``names``; prints the table as it goes."""
     policy = os.environ.get("OMP_WAIT_POLICY", "default")
     which = f"{threads}" if threads is not None else "each preset's own"
     code = "old SAC update (_reference_update)" if reference else "current code"
     print(f"\n## Presets, {steps} environment steps each (torch threads: {which}; OMP_WAIT_POLICY {policy}; "
-          f"{code})\n")
+          f"{code}; {num_envs} environment(s) collecting)\n")
     print("| preset | env steps | updates | env steps/s | updates/s | training steps/s | budget (steps) | est. cost (min) |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     rows = []
     for name in names:
-        r = bench(name, steps, threads, reference)
+        r = bench(name, steps, threads, reference, num_envs)
         rows.append(r)
         print(f"| {name} | {r['env_steps']} | {r['updates']} | {r['env_steps_per_s']:.0f} | {r['updates_per_s']:.1f} "
               f"| {r['steps_per_s_training']:.1f} | {r['total_steps']} | {r['est_minutes']:.0f} |", flush=True)
@@ -279,6 +280,8 @@ def main() -> int:
     parser.add_argument("--threads", type=int, help="torch threads of the presets section (default: each preset's)")
     parser.add_argument("--reference", action="store_true",
                         help="presets section: SAC learners run the old update (_reference_update)")
+    parser.add_argument("--num-envs", type=int, default=1,
+                        help="presets section: environments collecting at once (the num_envs setting)")
     parser.add_argument("--repeats", type=int, default=15, help="timed updates per configuration (old and new each)")
     parser.add_argument("--warmup", type=int, default=3, help="untimed updates first (old and new each)")
     parser.add_argument("--budget", type=float, default=90.0,
@@ -300,7 +303,7 @@ def main() -> int:
         from drystone.train.presets import PRESETS
 
         names = args.presets or [n for n in PRESETS if n.endswith("-cpu")]
-        out["presets"] = bench_presets(names, args.steps, args.threads, args.reference)
+        out["presets"] = bench_presets(names, args.steps, args.threads, args.reference, args.num_envs)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")

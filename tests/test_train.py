@@ -146,7 +146,7 @@ def test_a_killed_and_resumed_run_gives_the_same_metrics(tmp_path, preset, extra
 def test_checkpoint_holds_optimiser_buffer_and_generators(tmp_path):
     run_straight(tiny("quick-sac", "episodes=6"), tmp_path)
     ck = load_checkpoint(tmp_path / CHECKPOINT_NAME)
-    assert set(ck["rng"]) == {"python", "numpy", "torch", "episodes", "act", "env", "bc"}
+    assert set(ck["rng"]) == {"python", "numpy", "torch", "episodes", "act", "env", "envs", "bc"}
     agent = ck["agents"][0]
     assert {"opt_actor", "opt_critics", "opt_alpha", "modules"} <= set(agent["learner"])
     assert agent["buffer"]["size"] == ck["counters"]["env_steps"]

@@ -48,6 +48,9 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     ("exp5.1-exit", (0,), ("exit_label_budget=10",), "label10"),
     ("exp5.1-exit", (1, 2), (), ""),
     ("exp5.2-exit", (1, 2), (), ""),
+    # generalisation with translated training tasks: gaps 1-12 only, each also shifted left by 0-7
+    # cells (so the far ground's edge and the bridge appear at the places gaps 13-19 put them)
+    ("exp5.3-exit", (0,), ("train_gaps=1,12", "train_shift=7"), "gaps1-12-shift7"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 

@@ -141,6 +141,43 @@ def make_gap(layout: Layout, gap: int) -> Task:
     return layout.make(int(gap))
 
 
+def shifted_task(task: Task, dx: int) -> Task:
+    """``task`` translated by ``dx`` cells along ``x`` (negative: to the left), for training on
+    translated copies of a layout's tasks (``TrainConfig.train_shift``).
+
+    Every ground and obstacle cell moves by ``dx`` (a lattice translation: cell ``(x, y, r)`` becomes
+    ``(x + dx, y, r)``); cells that leave the grid are dropped, so a wide ground that runs to the grid's
+    edge gets shorter and the gap (the free span between the grounds) is unchanged.  The known
+    solution is not carried over.
+
+    Raises:
+        ValueError: the task has blocks, a ground would leave the grid entirely, or the start ground
+            would lose a cell.
+    """
+    s0 = task.structure
+    if s0.n_blocks:
+        raise ValueError("only a task without blocks can be shifted")
+    dx = int(dx)
+    if dx == 0:
+        return task
+    move = np.array([dx, 0, 0], dtype=np.int64)
+    s = Structure.empty(s0.width, s0.height, s0.physics)
+    for i, g in enumerate(s0.grounds):
+        cells = g.cells + move
+        inside = (cells[:, 0] >= 0) & (cells[:, 0] < s0.width)
+        if not inside.any():
+            raise ValueError(f"ground {i} leaves the {s0.width}-wide grid when shifted by {dx}; use a smaller shift")
+        if i == task.start_ground and not inside.all():
+            raise ValueError(f"the start ground (ground {i}) would lose cells when shifted by {dx}; use a smaller shift")
+        s = s.add_ground(cells[inside], friction=g.friction)
+    if len(s0.obstacles):
+        cells = s0.obstacles + move
+        cells = cells[(cells[:, 0] >= 0) & (cells[:, 0] < s0.width)]
+        if len(cells):
+            s = s.add_obstacle(cells)
+    return Task(s, task.start_ground, task.gap, None)
+
+
 def has_obstacles(layout: Layout) -> bool:
     """True when the layout's tasks may carry obstacle cells (the grid encoders add a channel)."""
     return isinstance(layout, ObstacleLayout) and bool(layout.count or layout.cells)
@@ -423,5 +460,5 @@ def layout_from_json(text: str) -> FixedLayout:
 __all__ = [
     "KNOWN_RECIPES", "CenteredGap", "FixedLayout", "Layout", "MultiGap", "Obstacles", "RandomGap",
     "GapLayout", "ObstacleLayout", "RandomTargets", "Recipe", "Task", "gap_range", "has_obstacles", "layout_from_json",
-    "make_gap", "wide_cells", "with_physics",
+    "make_gap", "shifted_task", "wide_cells", "with_physics",
 ]

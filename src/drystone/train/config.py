@@ -53,6 +53,11 @@ class TrainConfig:
         train_gaps: train on these gaps only ``(lo, hi)`` (inside the layout's range), evaluate on every
             gap of the layout: generalisation to gaps never trained on (the action set, which depends
             on the layout's ground types, stays the whole range's).
+        train_shift: translate every training episode's task left by ``s`` cells, ``s`` drawn uniformly
+            from ``0..train_shift`` (:func:`~drystone.tasks.layouts.shifted_task`; 0: never): the
+            same gaps at other places on the grid, so that a policy does not tie what it learned to
+            absolute positions.  Evaluation uses the unshifted tasks.  Every shifted ground must be
+            one of the layout's ground types (exp 5.1/5.3: gap + shift within the layout's range).
         max_blocks: override of the step limit.
         timeout_is_failure: the step limit is a failure (thesis code) instead of a truncation.
         episodes: training episodes (thesis "train episodes").
@@ -61,6 +66,11 @@ class TrainConfig:
         buffer_size: replay buffer capacity in transitions (per agent).
         buffer_mib: memory bound of one replay buffer (MiB); the graph buffer's arena.
         learning_starts: transitions before the first update (default: the batch size).
+        num_envs: environments that collect at once (SAC and A2C): one episode in each, in lockstep,
+            the learner acting on all of them in one batch; every environment step is stored and
+            followed by its ``updates_per_step`` updates as with one environment.  Checkpoints,
+            evaluations and a stop request wait for the episodes in flight to end, so a resumed run
+            still writes what an uninterrupted one does.  1 (default): one episode at a time.
         updates_per_step: gradient updates per environment step and agent (1 in the thesis; may be
             fractional).
         eval_every: evaluate every this many episodes (0: only at the end).
@@ -115,6 +125,7 @@ class TrainConfig:
     shared_aggregation: Literal["mean", "sum"] = "mean"
     gaps: tuple[int, int] | None = None
     train_gaps: tuple[int, int] | None = None
+    train_shift: int = 0
     max_blocks: int | None = None
     timeout_is_failure: bool = False
     episodes: int = 1000
@@ -122,6 +133,7 @@ class TrainConfig:
     buffer_size: int = 5000
     buffer_mib: float = 1024.0
     learning_starts: int | None = None
+    num_envs: int = 1
     updates_per_step: float = 1.0
     eval_every: int = 500
     eval_episodes: int = 10
@@ -169,7 +181,12 @@ class TrainConfig:
                 raise ConfigError(f"{name} must be one of {', '.join(options)}; got {getattr(self, name)!r}")
         if self.encoder == "graph" and self.algo == "a2c":
             raise ConfigError("the graph encoder works with algo=sac or algo=exit only")
+        if self.num_envs < 1:
+            raise ConfigError(f"num_envs must be >= 1, got {self.num_envs}")
         if self.algo == "exit":
+            if self.num_envs != 1:
+                raise ConfigError("num_envs is for algo=sac and algo=a2c; expert iteration plays exit_rollouts "
+                                  "episodes per iteration and plans their labels in exit_jobs processes")
             if self.demos != "none":
                 raise ConfigError("algo=exit labels its own states with the planner: set demos=none")
             for name in ("exit_rollouts", "exit_dataset", "exit_jobs"):
@@ -211,6 +228,8 @@ class TrainConfig:
             raise ConfigError(f"gamma must be in [0, 1], got {self.learner.gamma}")
         if self.learner.batch_size < 1:
             raise ConfigError(f"batch_size must be >= 1, got {self.learner.batch_size}")
+        if self.train_shift < 0:
+            raise ConfigError(f"train_shift must be >= 0 (cells), got {self.train_shift}")
         if self.updates_per_step < 0:
             raise ConfigError(f"updates_per_step must be >= 0, got {self.updates_per_step}")
         for name in ("gaps", "demo_gaps", "train_gaps"):

@@ -14,7 +14,7 @@ from drystone.envs.core import EnvConfig
 from drystone.envs.parallel import AssemblyParallelEnv
 from drystone.envs.registration import make_config
 from drystone.game import ActionSet, BuildState
-from drystone.tasks.layouts import gap_range
+from drystone.tasks.layouts import Task, gap_range, make_gap, shifted_task
 from drystone.train.config import ConfigError, TrainConfig
 
 Observation = GridObservation | GraphArrays
@@ -57,6 +57,54 @@ def eval_gaps(env: AssemblyEnv | AssemblyParallelEnv) -> list[int]:
         return []
     lo, hi = gaps
     return list(range(lo, hi + 1))
+
+
+class TrainingTasks:
+    """The tasks a run trains on: the gaps ``gaps``, each also translated left by ``0..shift`` cells
+    (``TrainConfig.train_shift``), built and checked once.
+
+    Args:
+        env: the run's environment (its layout and action set).
+        gaps: the training gaps (the layout's, or ``train_gaps``).
+        shift: the largest translation in cells (0: the layout's own tasks).
+
+    Raises:
+        ConfigError: a shift on a layout without gaps, or a shifted task that the environment cannot
+            play (a ground that leaves the grid, or a shifted ground that is none of the layout's
+            ground types).
+    """
+
+    def __init__(self, env: AssemblyEnv | AssemblyParallelEnv, gaps: list[int], shift: int) -> None:
+        self.gaps, self.shift, self.layout = list(gaps), int(shift), env.config.layout
+        self.tasks: dict[tuple[int, int], Task] = {}
+        if not self.shift:
+            return
+        if not self.gaps:
+            raise ConfigError("train_shift needs a layout with gaps (exp5.1, exp5.2, exp5.3, quick)")
+        aset = env.action_set
+        for g in self.gaps:
+            base = make_gap(env.config.layout, g)
+            for s in range(1, self.shift + 1):
+                try:
+                    task = shifted_task(base, -s)
+                    for i in range(task.structure.n_grounds):
+                        aset.support_type(task.structure, i)
+                except ValueError as exc:
+                    raise ConfigError(f"train_shift={self.shift}: gap {g} shifted by {s} cells cannot be played "
+                                      f"({exc}); lower train_shift") from None
+                self.tasks[(g, s)] = task
+
+    def draw(self, rng: np.random.Generator, gap: int) -> tuple[int, dict[str, Any]]:
+        """``(shift, reset options)`` of one training episode of ``gap``: the shift is drawn from
+        ``rng`` (nothing is drawn when ``shift`` is 0, so such runs keep their generator streams)."""
+        if not self.shift:
+            return 0, {"gap": gap}
+        s = int(rng.integers(self.shift + 1))
+        return s, ({"gap": gap} if s == 0 else {"task": self.tasks[(gap, s)]})
+
+    def starts(self, gap: int) -> list[Task]:
+        """The empty tasks of ``gap``: unshifted first, then every shift."""
+        return [make_gap(self.layout, gap), *(self.tasks[(gap, s)] for s in range(1, self.shift + 1))]
 
 
 @dataclass
@@ -112,4 +160,4 @@ class Observer:
         return GridCodec.base_action(obs.mask, action)
 
 
-__all__ = ["Observation", "Observer", "env_config", "eval_gaps", "make_env"]
+__all__ = ["Observation", "Observer", "TrainingTasks", "env_config", "eval_gaps", "make_env"]

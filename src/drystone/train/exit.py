@@ -63,10 +63,9 @@ from drystone.plan.planner import move_action, plan_moves
 from drystone.plan.search import Move
 from drystone.sim.atomic import write_atomic
 from drystone.sim.episode import Action
-from drystone.tasks.layouts import make_gap
 from drystone.train.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_NAME, save_checkpoint
 from drystone.train.config import ConfigError, TrainConfig
-from drystone.train.environments import Observation, Observer, eval_gaps, make_env
+from drystone.train.environments import Observation, Observer, TrainingTasks, eval_gaps, make_env
 from drystone.train.evaluation import evaluate_policy, shared_generators
 from drystone.train.records import RunRecorder
 from drystone.train.rollout import learner_act
@@ -357,6 +356,7 @@ class ExItTrainer(RunBase):
             if not self.train_gaps:
                 raise ConfigError(f"train_gaps={cfg.train_gaps[0]},{cfg.train_gaps[1]} is outside the layout's "
                                   f"gaps {self.gaps[0]}..{self.gaps[-1]}")
+        self.tasks = TrainingTasks(env, self.train_gaps, cfg.train_shift)
         self.apprentices: list[ExpertIteration] = []
         for _ in range(self.n_agents):  # one per robot when decentralized
             learner = build_learner("exit", self.observer.codec, cfg.net, cfg.learner)
@@ -495,8 +495,8 @@ class ExItTrainer(RunBase):
             try:
                 starts = []
                 for g in self.train_gaps:
-                    task = make_gap(self.env.config.layout, g)
-                    starts.append(BuildState(task.structure, task, -1 if self.decentral else 0, 0))
+                    for task in self.tasks.starts(g):
+                        starts.append(BuildState(task.structure, task, -1 if self.decentral else 0, 0))
                 self.labels.prefetch([self._turn(st) for st in starts], lambda: self._stop,
                                      lambda: self._tick("label"))
                 for st in starts:
@@ -584,11 +584,12 @@ class ExItTrainer(RunBase):
         env = self.env
         gap = int(self.rng.choice(self.train_gaps))
         seed = int(self.rng.integers(2**31 - 1))
+        shift, options = self.tasks.draw(self.rng, gap)
         states: list[tuple[BuildState, list[dict[str, np.ndarray]]]] = []
         ret = 0.0
         if isinstance(env, AssemblyParallelEnv):
             agents = list(env.possible_agents)
-            obs_d, infos = env.reset(seed=seed, options={"gap": gap})
+            obs_d, infos = env.reset(seed=seed, options=options)
             while True:
                 assert env.state is not None
                 st = env.state
@@ -605,7 +606,7 @@ class ExItTrainer(RunBase):
             info = dict(infos[agents[0]])
             info["event"] = "+".join(str(infos[a]["event"]) for a in agents)
         else:
-            obs, info = env.reset(seed=seed, options={"gap": gap})
+            obs, info = env.reset(seed=seed, options=options)
             while True:
                 assert env.state is not None
                 states.append((env.state, [obs]))
@@ -620,6 +621,7 @@ class ExItTrainer(RunBase):
         self.ema[gap] = (1.0 - EMA_DECAY) * self.ema[gap] + EMA_DECAY * float(info["success"])
         row = {"episode": self.episode, "env_steps": self.env_steps, "updates": self.updates, "gap": gap,
                "return": ret, "length": len(states), "success": int(info["success"]), "event": info["event"],
+               **({"shift": shift} if self.tasks.shift else {}),
                **{f"success_ema_gap{g}": v for g, v in self.ema.items()}, "wall_s": round(self.wall_s, 3)}
         self.recorder.row("episodes.csv", row)
         return states

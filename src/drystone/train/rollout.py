@@ -1,4 +1,4 @@
-"""Playing one episode: the one episode loop of training, evaluation and the RLlib adapter.
+"""Playing episodes: the episode loops of training, evaluation and the RLlib adapter.
 
 :func:`play_episode` runs an episode of :class:`~drystone.envs.AssemblyEnv` (one action per step, by
 the robot whose turn it is) or of :class:`~drystone.envs.AssemblyParallelEnv` (all robots at once, each
@@ -10,6 +10,10 @@ generator) → action``:
   into the environment's (:func:`learner_act` makes such an ``act`` from learners);
 * without one, ``observation`` is the environment's own ``{"observation", "action_mask"}`` dict and
   ``action`` an environment action (e.g. an RLlib module's choice, :mod:`drystone.scale.rllib`).
+
+:func:`play_episodes` runs one episode in each of several environments in lockstep (a training run's
+``num_envs``): at every step the live environments' observations are collated into one batch and the
+learner acts on it once (per robot when decentralized), then each live environment steps in turn.
 """
 
 from __future__ import annotations
@@ -71,6 +75,118 @@ def learner_act(observer: Observer, learners: Sequence[Learner]) -> PolicyAct:
         return int(learners[agent].act(collate([o]), mode, generator)[0])
 
     return act
+
+
+BatchAct = Callable[[int, list[Any], ActMode, torch.Generator | None], list[int]]
+"""``act(agent, observations, mode, generator) → actions``: :data:`PolicyAct` for a list of learner
+observations at once (:func:`learner_act_batch`)."""
+
+
+def learner_act_batch(observer: Observer, learners: Sequence[Learner]) -> BatchAct:
+    """The batched policy act of ``learners``: ``learners[agent]`` acts once on the collated list of
+    observations (for :func:`play_episodes`)."""
+    collate = observer.codec.collate
+
+    def act(agent: int, os_: list[Any], mode: ActMode, generator: torch.Generator | None) -> list[int]:
+        return [int(q) for q in learners[agent].act(collate(os_), mode, generator).tolist()]
+
+    return act
+
+
+def play_episodes(envs: Sequence[Env], act: BatchAct, mode: ActMode, generator: torch.Generator | None, *,
+                  observer: Observer, starts: Sequence[tuple[int, dict[str, Any] | None]],
+                  on_transition: Transition | None = None, on_step: Callable[[], None] | None = None,
+                  on_end: Callable[[int, EpisodeResult], None] | None = None) -> list[EpisodeResult]:
+    """One episode in each of ``envs[:len(starts)]`` at the same time (module docstring).
+
+    Args:
+        envs: the environments (all of one kind and configuration).
+        act: the batched policy act (learner observations and actions, through ``observer``).
+        starts: ``(seed, options)`` of each environment's ``reset``.
+        on_transition: sees every transition, environment by environment in index order at each step
+            (per robot and round when decentralized).
+        on_step: runs after every environment step (of each environment).
+        on_end: ``on_end(k, result)`` for environment ``k``'s episode when it ends (in the order the
+            episodes end; at one step, in index order).
+
+    Returns:
+        the results, in the order of ``starts``.
+
+    Raises:
+        ValueError: more starts than environments.
+    """
+    n = len(starts)
+    if n > len(envs):
+        raise ValueError(f"{n} episodes need {n} environments, got {len(envs)}")
+    results: list[EpisodeResult | None] = [None] * n
+    rets = [[0.0] for _ in range(n)]
+    lengths = [0] * n
+    if all(isinstance(e, AssemblyParallelEnv) for e in envs[:n]):
+        penvs = cast(list[AssemblyParallelEnv], list(envs[:n]))
+        agents = list(penvs[0].possible_agents)
+        views: list[list[Any]] = []
+        for k, (seed, options) in enumerate(starts):
+            obs_d, _ = penvs[k].reset(seed=seed, options=options)
+            st = penvs[k].state
+            assert st is not None
+            views.append([observer.observe(obs_d[a], st, robot=i) for i, a in enumerate(agents)])
+            rets[k] = [0.0] * len(agents)
+        live = list(range(n))
+        while live:
+            qs = [act(i, [views[k][i] for k in live], mode, generator) for i in range(len(agents))]
+            for j, k in enumerate(live):
+                env = penvs[k]
+                obs_d, rewards, terms, truncs, infos = env.step(
+                    {a: observer.env_action(views[k][i], qs[i][j]) for i, a in enumerate(agents)})
+                st = env.state
+                assert st is not None
+                for i, a in enumerate(agents):
+                    o2 = observer.observe(obs_d[a], st, robot=i)
+                    if on_transition is not None:
+                        on_transition(i, views[k][i], qs[i][j], float(rewards[a]), o2, bool(terms[a]))
+                    views[k][i] = o2
+                    rets[k][i] += float(rewards[a])
+                lengths[k] += 1
+                if on_step is not None:
+                    on_step()
+                if any(terms.values()) or any(truncs.values()):
+                    info = infos[agents[0]]
+                    event = "+".join(str(infos[a]["event"]) for a in agents)
+                    res = results[k] = EpisodeResult(info["gap"], rets[k], lengths[k], bool(info["success"]), event)
+                    if on_end is not None:
+                        on_end(k, res)
+            live = [k for k in live if results[k] is None]
+    else:
+        cenvs = cast(list[AssemblyEnv], list(envs[:n]))
+        os_: list[Any] = []
+        for k, (seed, options) in enumerate(starts):
+            obs, _ = cenvs[k].reset(seed=seed, options=options)
+            st = cenvs[k].state
+            assert st is not None
+            os_.append(observer.observe(obs, st))
+        live = list(range(n))
+        while live:
+            qs1 = act(0, [os_[k] for k in live], mode, generator)
+            for k, q in zip(live, qs1, strict=True):
+                env1 = cenvs[k]
+                obs, r, term, trunc, info = env1.step(observer.env_action(os_[k], q))
+                st = env1.state
+                assert st is not None
+                o2 = observer.observe(obs, st)
+                if on_transition is not None:
+                    on_transition(0, os_[k], q, float(r), o2, bool(term))
+                os_[k] = o2
+                rets[k][0] += float(r)
+                lengths[k] += 1
+                if on_step is not None:
+                    on_step()
+                if term or trunc:
+                    res = results[k] = EpisodeResult(info["gap"], rets[k], lengths[k], bool(info["success"]),
+                                                     str(info["event"]))
+                    if on_end is not None:
+                        on_end(k, res)
+            live = [k for k in live if results[k] is None]
+    return [r for r in results if r is not None]
 
 
 def play_episode(env: Env, act: PolicyAct, mode: ActMode, generator: torch.Generator | None, *,
@@ -167,4 +283,5 @@ def play_episode(env: Env, act: PolicyAct, mode: ActMode, generator: torch.Gener
             return EpisodeResult(info["gap"], rets, length, bool(info["success"]), event)
 
 
-__all__ = ["Env", "EpisodeResult", "OnAction", "PolicyAct", "Transition", "learner_act", "play_episode"]
+__all__ = ["BatchAct", "Env", "EpisodeResult", "OnAction", "PolicyAct", "Transition", "learner_act",
+           "learner_act_batch", "play_episode", "play_episodes"]

@@ -48,10 +48,10 @@ from drystone.train.buffers import make_replay_buffer
 from drystone.train.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_NAME, load_checkpoint, save_checkpoint
 from drystone.train.config import ConfigError, TrainConfig
 from drystone.train.demos import Demo, clone_demonstrations, pack_demos, plan_demonstrations, unpack_demos
-from drystone.train.environments import Observation, Observer, eval_gaps, make_env
+from drystone.train.environments import Observation, Observer, TrainingTasks, eval_gaps, make_env
 from drystone.train.evaluation import GapStats, bucket_rates, evaluate_policy, shared_generators
 from drystone.train.records import RunRecorder
-from drystone.train.rollout import EpisodeResult, learner_act, play_episode
+from drystone.train.rollout import EpisodeResult, learner_act, learner_act_batch, play_episode, play_episodes
 
 LOG_FILES = ("train.csv", "episodes.csv", "eval.csv")
 """The logs of a run directory whose sizes a checkpoint records."""
@@ -230,6 +230,7 @@ class Trainer(RunBase):
                  resume: dict[str, Any] | None = None, overwrite: bool = False) -> None:
         existing, (_, episode_seed, act_seed, buffer_seed, eval_seed) = self._start(cfg, out_dir, resume, overwrite)
         self.env = make_env(cfg)
+        self.envs = [self.env, *(make_env(cfg) for _ in range(cfg.num_envs - 1))]  # num_envs collect at once
         self.eval_env = make_env(cfg)
         self.observer = Observer.for_env(self.env, cfg.encoder)
         self.gaps = eval_gaps(self.env)
@@ -240,11 +241,14 @@ class Trainer(RunBase):
             if not self.train_gaps:
                 raise ConfigError(f"train_gaps={lo},{hi} is outside the layout's gaps "
                                   f"{self.gaps[0] if self.gaps else '-'}..{self.gaps[-1] if self.gaps else '-'}")
+        self.tasks = TrainingTasks(self.env, self.train_gaps if self.train_gaps is not None else self.gaps,
+                                   cfg.train_shift)
         n_agents = 1 if cfg.training == "central" else self.env.config.n_robots
         buffer_seeds = np.random.SeedSequence(buffer_seed).spawn(n_agents)
         self.agents = [_Agent(self._learner(), make_replay_buffer(cfg, self.observer.codec, _seed_from(buffer_seeds[i])))
                        for i in range(n_agents)]
         self._act = learner_act(self.observer, [a.learner for a in self.agents])
+        self._act_batch = learner_act_batch(self.observer, [a.learner for a in self.agents])
         self.rng = np.random.default_rng(episode_seed)
         self.act_gen = torch.Generator().manual_seed(act_seed)
         self.eval_seed = eval_seed
@@ -258,6 +262,7 @@ class Trainer(RunBase):
         self.wall_offset = 0.0
         self.phase = "train"
         self.demos_pending = False
+        self._shift = 0  # the translation of the current training episode's task (train_shift)
         self._stop = False
         self._t0 = time.perf_counter()
         purge = int(resume["counters"]["env_steps"]) if resume else (0 if existing else None)
@@ -339,24 +344,50 @@ class Trainer(RunBase):
                 if self._stop:
                     status = "interrupted"
                     break
-                seed = int(self.rng.integers(2**31 - 1))
-                options = None
-                if self.train_gaps is not None:  # a subset of the gaps (generalisation runs)
-                    options = {"gap": int(self.train_gaps[int(self.rng.integers(len(self.train_gaps)))])}
-                result = play_episode(
-                    self.env, self._act, "explore", self.act_gen, observer=self.observer,
-                    seed=seed, options=options, on_transition=self._store, on_step=self._train_step,
-                )
-                self.episode += 1
-                self._record_episode(result)
-                if callback is not None:
-                    callback(self)
-                if self.episode % self.cfg.checkpoint_every == 0 and not self.finished():
+                before = self.episode
+                if len(self.envs) == 1:
+                    seed, options, self._shift = self._next_start()
+                    result = play_episode(
+                        self.env, self._act, "explore", self.act_gen, observer=self.observer,
+                        seed=seed, options=options, on_transition=self._store, on_step=self._train_step,
+                    )
+                    self._end_episode(result, callback)
+                else:  # one episode in each environment, in lockstep (num_envs)
+                    starts = [self._next_start() for _ in range(min(len(self.envs), self.cfg.episodes - self.episode))]
+
+                    def ended(k: int, r: EpisodeResult, starts: list[tuple[int, Any, int]] = starts) -> None:
+                        self._shift = starts[k][2]  # recorded in the order the episodes end
+                        self._end_episode(r, callback)
+
+                    play_episodes(self.envs, self._act_batch, "explore", self.act_gen, observer=self.observer,
+                                  starts=[(s, o) for s, o, _ in starts], on_transition=self._store,
+                                  on_step=self._train_step, on_end=ended)
+                every = self.cfg.checkpoint_every
+                if self.episode // every > before // every and not self.finished():
                     self.save()
             path = self.save()
         finally:
             self.recorder.flush()
         return RunResult(status, self.episode, self.env_steps, self.updates, self.wall_s, path, self.last_eval)
+
+    def _next_start(self) -> tuple[int, dict[str, Any] | None, int]:
+        """``(seed, reset options, shift)`` of the next training episode, drawn from the run's generator."""
+        seed = int(self.rng.integers(2**31 - 1))
+        options = None
+        if self.train_gaps is not None:  # a subset of the gaps (generalisation runs)
+            options = {"gap": int(self.train_gaps[int(self.rng.integers(len(self.train_gaps)))])}
+        shift = 0
+        if self.tasks.shift:  # translated tasks (train_shift)
+            gaps = self.tasks.gaps
+            gap = options["gap"] if options else int(gaps[int(self.rng.integers(len(gaps)))])
+            shift, options = self.tasks.draw(self.rng, gap)
+        return seed, options, shift
+
+    def _end_episode(self, result: EpisodeResult, callback: Callable[[Trainer], None] | None) -> None:
+        self.episode += 1
+        self._record_episode(result)
+        if callback is not None:
+            callback(self)
 
     def _store(self, agent: int, o: Observation, a: int, r: float, o2: Observation, terminal: bool) -> None:
         self.agents[agent].buffer.add(o, a, r, o2, terminal)  # type: ignore[arg-type]
@@ -420,6 +451,8 @@ class Trainer(RunBase):
             "gap": "" if r.gap is None else r.gap, "return": float(np.mean(r.returns)), "length": r.length,
             "success": int(r.success), "event": r.event,
         }
+        if self.tasks.shift:
+            row["shift"] = self._shift
         if len(r.returns) > 1:
             row.update({f"return_robot_{i}": v for i, v in enumerate(r.returns)})
         row.update({f"success_ema_gap{g}": v for g, v in self.ema.items()})
@@ -435,7 +468,10 @@ class Trainer(RunBase):
         every = self.cfg.eval_every
         if self.episode == 0 and self.cfg.demos in ("bc", "both"):
             return True  # the cloned policy before any reinforcement learning
-        return (every > 0 and self.episode > 0 and self.episode % every == 0) or (self.finished() and self.episode > 0)
+        # a multiple of eval_every reached since the last evaluation (several environments end several
+        # episodes at once, so the count can step over it)
+        crossed = every > 0 and self.episode > 0 and self.episode // every > max(self.last_eval_episode, 0) // every
+        return crossed or (self.finished() and self.episode > 0)
 
     def _evaluate(self) -> bool:
         """Evaluate both policies on every gap; nothing is written when a stop interrupts it."""
@@ -464,6 +500,7 @@ class Trainer(RunBase):
                 "python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state(),
                 "episodes": self.rng.bit_generator.state, "act": self.act_gen.get_state(),
                 "env": env_rng.bit_generator.state if env_rng is not None else None,
+                "envs": [e.np_random.bit_generator.state for e in self.envs[1:] if isinstance(e, AssemblyEnv)],
                 "bc": self.bc_rng.bit_generator.state,
             },
             "agents": [{"learner": a.learner.state_dict(), "buffer": a.buffer.state_dict(), "updates": a.updates,
@@ -489,6 +526,11 @@ class Trainer(RunBase):
             gen = np.random.default_rng()
             gen.bit_generator.state = rng["env"]
             self.env.np_random = gen
+        for e, st in zip(self.envs[1:], rng.get("envs", []), strict=False):
+            if isinstance(e, AssemblyEnv):
+                gen = np.random.default_rng()
+                gen.bit_generator.state = st
+                e.np_random = gen
         if len(payload["agents"]) != len(self.agents):
             raise ConfigError("the checkpoint has a different number of agents than the configuration")
         for ag, st in zip(self.agents, payload["agents"]):

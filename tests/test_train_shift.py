@@ -1,0 +1,104 @@
+"""Translated training tasks (``train_shift``): the shifted task is the same task elsewhere on the grid."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import drystone.envs as de
+from drystone.game.actions import Decoded
+from drystone.tasks.layouts import KNOWN_RECIPES, CenteredGap, RandomGap, make_gap, shifted_task
+from drystone.train.config import ConfigError, TrainConfig
+
+
+def _span(task) -> tuple[int, int]:
+    """(rightmost x of the left ground, leftmost x of the right ground)."""
+    left, right = task.structure.grounds
+    return int(left.cells[:, 0].max()), int(right.cells[:, 0].min())
+
+
+@pytest.mark.parametrize("gap,shift", [(1, 1), (3, 4), (10, 9)])
+def test_a_shifted_task_keeps_its_gap_and_moves_every_ground(gap, shift):
+    layout = RandomGap(30, 20, (1, 19))
+    task = make_gap(layout, gap)
+    moved = shifted_task(task, -shift)
+    (l0, r0), (l1, r1) = _span(task), _span(moved)
+    assert (l1, r1) == (l0 - shift, r0 - shift) and r1 - l1 == r0 - l0
+    assert moved.gap == gap and moved.start_ground == task.start_ground
+    # the left ground loses the cells that left the grid, the start ground (the triangle) none
+    assert len(moved.structure.grounds[0].cells) == len(task.structure.grounds[0].cells) - shift
+    assert len(moved.structure.grounds[1].cells) == len(task.structure.grounds[1].cells)
+    # the shifted wide ground is the layout's ground of gap + shift
+    assert moved.structure.grounds[0].shape.key == make_gap(layout, gap + shift).structure.grounds[0].shape.key
+    assert shifted_task(task, 0) is task
+
+
+def test_a_shift_that_would_clip_the_start_ground_is_refused():
+    task = make_gap(RandomGap(20, 15, (1, 10)), 3)
+    with pytest.raises(ValueError, match="ground 1 leaves the 20-wide grid"):
+        shifted_task(task, 1)  # the triangle sits at the grid's right edge
+    with pytest.raises(ValueError, match="ground 0 leaves"):
+        shifted_task(task, -20)
+    with pytest.raises(ValueError, match="start ground"):
+        shifted_task(make_gap(CenteredGap(15, 15, (1, 7)), 3), 1)  # its wide right ground would lose a cell
+
+
+@pytest.mark.parametrize("gap", sorted(KNOWN_RECIPES))
+def test_a_known_construction_succeeds_on_the_shifted_task(gap):
+    """Translation invariance of the whole game: the recipe's actions are relative to the last block."""
+    env = de.AssemblyEnv(de.make_config("exp5.1"))
+    task = shifted_task(make_gap(env.config.layout, gap), -3)
+    env.reset(seed=0, options={"task": task})
+    for name, k, j, i in KNOWN_RECIPES[gap]:
+        st = env.state
+        sup = st.last_element
+        d = Decoded(st.robot, False, sup, env.action_set.support_type(st.structure, sup),
+                    env.config.blocks.index(name), j, i, k)
+        a = env.action_set.encode(st.structure, d)
+        assert env.action_masks()[a]
+        _, _, term, _, info = env.step(a)
+    assert term and info["success"] and info["gap"] == gap
+    xs = env.state.structure.blocks[0].cells[:, 0]
+    assert xs.max() <= env.config.layout.width - 1 - 3  # built where the shifted triangle is
+
+
+def test_training_tasks_draw_nothing_without_a_shift_and_refuse_unknown_grounds():
+    from drystone.train.environments import TrainingTasks, make_env
+    from drystone.train.presets import get_preset
+
+    env = make_env(get_preset("quick-sac"))
+    rng = np.random.default_rng(0)
+    state = rng.bit_generator.state
+    assert TrainingTasks(env, [1, 2], 0).draw(rng, 2) == (0, {"gap": 2})
+    assert rng.bit_generator.state == state  # runs without a shift keep their generator streams
+    tasks = TrainingTasks(env, [1], 1)
+    draws = {tasks.draw(rng, 1)[0] for _ in range(20)}
+    assert draws == {0, 1}
+    assert [len(t.structure.grounds[0].cells) for t in tasks.starts(1)] == [8, 7]
+    with pytest.raises(ConfigError, match="gap 2 shifted by 1"):
+        TrainingTasks(env, [1, 2], 1)  # gap 2 + 1 is no ground type of the quick layout (gaps 1-2)
+    with pytest.raises(ConfigError, match="train_shift must be >= 0"):
+        TrainConfig().with_overrides(["train_shift=-1"])
+
+
+def test_sac_and_exit_runs_train_on_shifted_tasks_and_log_the_shift(tmp_path):
+    pytest.importorskip("torch")
+    from drystone.train.presets import get_preset
+    from drystone.train.records import read_csv
+    from drystone.train.runs import make_trainer
+
+    runs = {
+        "sac": get_preset("quick-sac").with_overrides(["train_gaps=1,1", "train_shift=1", "episodes=8",
+                                                       "eval_every=0", "eval_episodes=1", "channels=4",
+                                                       "batch_size=4"]),
+        "exit": get_preset("quick-exit").with_overrides(["train_gaps=1,1", "train_shift=1", "episodes=8",
+                                                         "eval_every=0", "exit_updates=5", "exit_rollouts=4"]),
+    }
+    for name, cfg in runs.items():
+        tr = make_trainer(cfg, tmp_path / name, tensorboard=False)
+        result = tr.run()
+        tr.close()
+        rows = read_csv(tmp_path / name / "episodes.csv")
+        assert {r["gap"] for r in rows} == {"1"}, name
+        assert {r["shift"] for r in rows} == {"0", "1"}, name
+        assert set(result.last_eval["greedy"]) == {1, 2}, name  # evaluated on the unshifted tasks
