@@ -102,3 +102,33 @@ def test_sac_and_exit_runs_train_on_shifted_tasks_and_log_the_shift(tmp_path):
         assert {r["gap"] for r in rows} == {"1"}, name
         assert {r["shift"] for r in rows} == {"0", "1"}, name
         assert set(result.last_eval["greedy"]) == {1, 2}, name  # evaluated on the unshifted tasks
+
+
+def test_the_tip_centred_grid_sees_a_shifted_state_as_the_same_state():
+    """``oi-tip`` windows of a state and of its translation agree wherever both lie on the grid, and the
+    last block always sits in the window's middle column."""
+    from drystone.encoders.grid import TipCentredGrid
+
+    envs = [de.AssemblyEnv(de.make_config("exp5.1").with_(encoder="oi-tip")) for _ in range(2)]
+    assert isinstance(envs[0].encoder, TipCentredGrid)
+    width = envs[0].config.layout.width
+    base = make_gap(envs[0].config.layout, 4)
+    seen = []
+    for env, task in zip(envs, (base, shifted_task(base, -5)), strict=True):
+        obs, _ = env.reset(seed=0, options={"task": task})
+        windows = [obs["observation"]]
+        for name, k, j, i in KNOWN_RECIPES[4][:-1]:
+            st = env.state
+            d = Decoded(st.robot, False, st.last_element, env.action_set.support_type(st.structure, st.last_element),
+                        env.config.blocks.index(name), j, i, k)
+            obs, *_ = env.step(env.action_set.encode(st.structure, d))
+            windows.append(obs["observation"])
+            x = np.flatnonzero(obs["observation"][6:8].any(axis=(0, 2)))  # the "is last block" channels
+            assert x.min() == width  # the last block's leftmost cell is in the middle column
+        seen.append(windows)
+    assert envs[0].observation_space["observation"].shape == (15, 2 * width + 1, envs[0].config.layout.height + 1)
+    for a, b in zip(*seen, strict=True):
+        both = (a[-1] > 0) & (b[-1] > 0)
+        assert both.sum() > 0.7 * (a[-1] > 0).sum()
+        assert np.array_equal(a[:-1][:, both], b[:-1][:, both])
+        assert not np.array_equal(a[-1], b[-1])  # only the grid's edges moved

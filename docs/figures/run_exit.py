@@ -27,9 +27,11 @@ HERE = Path(__file__).resolve().parent
 DATA = HERE / "exit-data.json"
 GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     # (preset, seeds, overrides, tag), in the order they are run
-    ("exp5.3-exit", (0, 1, 2), ("episodes=288",), ""),  # = the preset (its first runs were begun with 480)
+    # the preset's 384 episodes; these runs were begun with 288 (evaluations every 96 episodes, the preset
+    # evaluates every 128: evaluations never change the course of training) and continued to 384
+    ("exp5.3-exit", (0, 1, 2), ("episodes=384",), ""),
     ("exp5.1-exit", (0,), (), ""),
-    ("exp5.3-exit", (0,), ("train_gaps=1,12",), "gaps1-12"),
+    ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12"), "gaps1-12"),
     # SAC after cloning, at the 1 500 steps of docs/results.md's demos=bc rows: the critics are fitted
     # for 500 updates before the actor moves, a cloning term that fades over 1 000 updates, and a target
     # entropy near the cloned policy's
@@ -50,7 +52,9 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     ("exp5.2-exit", (1, 2), (), ""),
     # generalisation with translated training tasks: gaps 1-12 only, each also shifted left by 0-7
     # cells (so the far ground's edge and the bridge appear at the places gaps 13-19 put them)
-    ("exp5.3-exit", (0,), ("train_gaps=1,12", "train_shift=7"), "gaps1-12-shift7"),
+    ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "train_shift=7"), "gaps1-12-shift7"),
+    # generalisation with the grid re-centred on the last block (what the policy's actions are relative to)
+    ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-tip"), "gaps1-12-tip"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 

@@ -35,7 +35,7 @@ import torch
 from torch import Tensor
 
 from drystone.encoders.graph import EDGE_TYPES, NODE_TYPES
-from drystone.encoders.grid import OrderDependentGrid, OrderIndependentGrid
+from drystone.encoders.grid import OrderDependentGrid, OrderIndependentGrid, TipCentredGrid
 from drystone.game.actions import ActionSet
 
 EdgeType = tuple[str, str, str]
@@ -85,6 +85,9 @@ def grid_channel_scale(encoder: object) -> np.ndarray | None:
     OD (facts §7.1): ``max_blocks`` ×2, ``n_robots`` ×2, ``n_regions`` ×2; OI (facts §7.2): 1 ×10,
     ``n_robots`` ×2, ``n_regions`` ×2; obstacle channels: 1 ×2.
     """
+    if isinstance(encoder, TipCentredGrid):
+        base = grid_channel_scale(encoder.base)
+        return None if base is None else np.append(base, 1.0)
     if isinstance(encoder, OrderDependentGrid):
         scale = [encoder.max_blocks] * 2 + [encoder.n_robots] * 2 + [encoder.n_regions] * 2
     elif isinstance(encoder, OrderIndependentGrid):

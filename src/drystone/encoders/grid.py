@@ -170,6 +170,47 @@ class OrderIndependentGrid:
         return out
 
 
+@dataclass(frozen=True)
+class TipCentredGrid:
+    """A grid encoder's output re-centred horizontally on the last block ("oi-tip", "od-tip").
+
+    The base encoding ``[C, W+1, H+1]`` is written into a window ``[C+1, 2W+1, H+1]`` at column offset
+    ``W − x_tip``, where ``x_tip`` is the smallest ``x`` of the last placed block's cells (of the start
+    ground before any block: ``state.last_element``), so the last block always sits in column ``W`` of
+    the window; channel ``C`` is 1 on the grid's own cells (0 outside the grid and on the guard
+    column/row).  A horizontal shift by whole cells is a translation of the lattice, so the window of a
+    translated state is the same array up to that channel: a network sees the world from the block it
+    builds on, which is what a last-block policy's actions are relative to.  Vertical positions stay
+    absolute (the grounds are at ``y = 0``, gravity points down).
+    """
+
+    base: OrderIndependentGrid | OrderDependentGrid
+
+    @property
+    def obstacles(self) -> bool:
+        """Whether the base encoder has obstacle channels."""
+        return self.base.obstacles
+
+    def channels(self) -> int:
+        """Number of channels (the base's and the inside-grid channel)."""
+        return self.base.channels() + 1
+
+    def shape(self, width: int, height: int) -> tuple[int, int, int]:
+        """Output shape ``(C + 1, 2W + 1, H + 1)``."""
+        return (self.channels(), 2 * width + 1, height + 1)
+
+    def __call__(self, state: BuildState) -> np.ndarray:
+        """Encode ``state`` (a :class:`~drystone.game.state.BuildState`: it needs ``last_element``)."""
+        s = state.structure
+        w, h = s.width, s.height
+        tip = int(s.elements[state.last_element].cells[:, 0].min())  # type: ignore[attr-defined]
+        out = np.zeros(self.shape(w, h), dtype=np.float32)
+        x0 = w - tip
+        out[:-1, x0 : x0 + w + 1] = self.base(state)
+        out[-1, x0 : x0 + w, :h] = 1.0
+        return out
+
+
 def grid_encoder(name: str, max_blocks: int, n_robots: int, n_regions: int, obstacles: bool = False) -> GridEncoderLike:
     """The grid encoder registered as ``name`` (``"od"``, ``"oi"`` or one added with
     :func:`~drystone.encoders.registry.register_encoder`) for a game with these sizes.
@@ -194,7 +235,17 @@ def _oi(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> Orde
     return OrderIndependentGrid(n_robots, n_regions, obstacles)
 
 
+def _oi_tip(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> TipCentredGrid:
+    return TipCentredGrid(_oi(max_blocks, n_robots, n_regions, obstacles))
+
+
+def _od_tip(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> TipCentredGrid:
+    return TipCentredGrid(_od(max_blocks, n_robots, n_regions, obstacles))
+
+
 register_encoder("od", _od, replace=True)
 register_encoder("oi", _oi, replace=True)
+register_encoder("oi-tip", _oi_tip, replace=True)
+register_encoder("od-tip", _od_tip, replace=True)
 
-__all__ = ["EncoderInput", "OrderDependentGrid", "OrderIndependentGrid", "grid_encoder"]
+__all__ = ["EncoderInput", "OrderDependentGrid", "OrderIndependentGrid", "TipCentredGrid", "grid_encoder"]

@@ -266,9 +266,9 @@ def _exit(base: TrainConfig, episodes: int) -> TrainConfig:
 @_preset("exp5.3-exit")
 def exp53_exit() -> TrainConfig:
     """Exp 5.3 (30 × 20, μ 0.7, gaps 1–19) with expert iteration on 2 CPU cores: the -cpu actor (16
-    channels, 3+1 convs, 2×64 FC); 288 episodes (18 iterations; about 25 min on the 2-core machine with
-    another run beside it, docs/results.md)."""
-    return _exit(exp53_sac_cpu(), 288)
+    channels, 3+1 convs, 2×64 FC); 384 episodes (24 iterations; 18–26 min per seed on the 2-core
+    machine with two other runs beside it, docs/results.md)."""
+    return _exit(exp53_sac_cpu(), 384)
 
 
 @_preset("exp5.1-exit")
