@@ -40,6 +40,12 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     # the cloning term kept (no decay), the demonstrations also in the replay buffer
     ("exp5.3-sac-cpu", (0, 1, 2), ("total_steps=1500", "eval_every=0", "demos=both", "critic_warmup=500",
                                    "bc_weight=5", "target_entropy=0.5"), "demos-both-bc5"),
+    # a cloning term four times stronger
+    ("exp5.3-sac-cpu", (0, 1, 2), ("total_steps=1500", "eval_every=0", "demos=both", "critic_warmup=500",
+                                   "bc_weight=20", "target_entropy=0.5"), "demos-both-bc20"),
+    # and half of every batch drawn from the demonstrations (symmetric sampling)
+    ("exp5.3-sac-cpu", (0, 1, 2), ("total_steps=1500", "eval_every=0", "demos=both", "critic_warmup=500",
+                                   "bc_weight=20", "target_entropy=0.5", "demo_share=0.5"), "demos-both-bc20-half"),
     ("exp5.2-exit", (0,), (), ""),
     # the thesis's failed experiment: decentralized robots, here trained on the planner's joint plans
     ("exp5.2-exit-decentral", (0, 1, 2), (), ""),

@@ -86,7 +86,27 @@ class GridReplayBuffer:
         self.size = 0
         self.pos = 0
         self.added = 0
+        self.kept = 0  # the first `kept` rows are never overwritten (keep())
         self.rng = np.random.default_rng(seed)
+
+    def keep(self) -> None:
+        """Keep the transitions held now for the rest of the run (e.g. planner demonstrations): they are
+        never overwritten, and :meth:`sample` with a ``kept_share`` draws that share of a batch from
+        them and the rest from the others.
+
+        Raises:
+            ValueError: the buffer is full (nothing would be left for new transitions).
+        """
+        if self.size >= self.capacity:
+            raise ValueError(f"cannot keep {self.size} transitions in a buffer of {self.capacity}: "
+                             "nothing would be left for new ones; raise buffer_size")
+        self.kept = self.size
+
+    def split(self, batch_size: int, kept_share: float) -> tuple[int, int]:
+        """``(k, m)``: how many of a batch :meth:`sample` draws from the kept transitions and from the
+        others."""
+        k = min(self.kept, int(round(kept_share * batch_size))) if self.kept else 0
+        return k, batch_size - k
 
     @property
     def nbytes(self) -> int:
@@ -113,12 +133,25 @@ class GridReplayBuffer:
         self.reward[i] = reward
         self.terminal[i] = terminal
         self.pos = (i + 1) % self.capacity
+        if self.pos < self.kept:  # the ring wraps past the kept rows
+            self.pos = self.kept
         self.size = min(self.size + 1, self.capacity)
         self.added += 1
 
-    def sample(self, batch_size: int) -> TransitionBatch:
-        """``batch_size`` distinct transitions, uniformly."""
-        idx = _sample_indices(self.rng, self.size, batch_size)
+    def sample(self, batch_size: int, kept_share: float = 0.0) -> TransitionBatch:
+        """``batch_size`` distinct transitions, uniformly; with ``kept_share > 0`` (and kept transitions,
+        :meth:`keep`) that share of them uniformly from the kept ones and the rest uniformly from the
+        others ("symmetric sampling" of demonstrations and online data at 0.5).
+
+        Raises:
+            ValueError: fewer transitions than asked for (of either kind).
+        """
+        if kept_share > 0 and self.kept:
+            k, m = self.split(batch_size, kept_share)
+            idx = np.concatenate([_sample_indices(self.rng, self.kept, k),
+                                  self.kept + _sample_indices(self.rng, self.size - self.kept, m)])
+        else:
+            idx = _sample_indices(self.rng, self.size, batch_size)
         c = self.codec
         acts, mask = c.candidates_packed(self.mask[idx])
         next_acts, next_mask = c.candidates_packed(self.next_mask[idx])
@@ -134,7 +167,7 @@ class GridReplayBuffer:
         """The filled rows, the ring position and the generator state."""
         n = self.size
         return {"arrays": {k: a[:n].copy() for k, a in self._arrays().items()}, "size": n, "pos": self.pos,
-                "added": self.added, "rng": self.rng.bit_generator.state}
+                "added": self.added, "kept": self.kept, "rng": self.rng.bit_generator.state}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore :meth:`state_dict` (same codec and capacity)."""
@@ -144,6 +177,7 @@ class GridReplayBuffer:
         for k, a in self._arrays().items():
             a[:n] = state["arrays"][k]
         self.size, self.pos, self.added = n, int(state["pos"]), int(state["added"])
+        self.kept = int(state.get("kept", 0))
         self.rng.bit_generator.state = state["rng"]
 
 

@@ -86,6 +86,10 @@ class TrainConfig:
         demo_budget: planner seconds per gap and seed (a gap without a plan in time is skipped).
         demo_seeds: planner seeds per gap (each seed one demonstration episode).
         bc_updates: behaviour-cloning gradient steps (``demos`` ``"bc"``/``"both"``).
+        demo_share: with ``demos`` ``"buffer"``/``"both"``: the demonstrations stay in the replay buffer
+            for the whole run and this share of every batch is drawn from them, the rest from the
+            agent's own transitions ("symmetric sampling" at 0.5); 0 (default): they are ordinary
+            buffer entries, drawn uniformly with the rest and overwritten in turn.
         bc_weight: after every reinforcement-learning update, one more actor step on
             ``bc_weight · (cross-entropy on a mini-batch of demonstrations)`` (0: none; needs demos):
             keeps a cloned actor near the plans while SAC's critics are still untrained.
@@ -145,6 +149,7 @@ class TrainConfig:
     demo_budget: float = 10.0
     demo_seeds: int = 1
     bc_updates: int = 500
+    demo_share: float = 0.0
     bc_weight: float = 0.0
     bc_decay: int = 0
     critic_warmup: int = 0
@@ -242,10 +247,16 @@ class TrainConfig:
         for name in REWARD_WEIGHTS:
             if not math.isfinite(getattr(self.reward, name)):
                 raise ConfigError(f"reward.{name} must be a finite number, got {getattr(self.reward, name)}")
+        if self.demo_share and self.demos == "none":
+            raise ConfigError("demo_share draws batches from demonstrations in the buffer: use demos=buffer or both")
         if self.demos != "none":
             if self.training != "central" or self.encoder == "graph":
                 raise ConfigError("demos need a centralized learner with a grid encoder (training=central, "
                                   "encoder=od, oi or another registered grid encoder, not graph)")
+            if not 0.0 <= self.demo_share < 1.0:
+                raise ConfigError(f"demo_share must be in [0, 1), got {self.demo_share}")
+            if self.demo_share > 0 and self.demos == "bc":
+                raise ConfigError("demo_share draws batches from demonstrations in the buffer: use demos=buffer or both")
             if self.demo_budget <= 0 or self.demo_seeds < 1 or self.bc_updates < 0 or self.bc_weight < 0:
                 raise ConfigError("demo_budget must be > 0, demo_seeds >= 1, bc_updates >= 0 and bc_weight >= 0")
         elif self.bc_weight != 0:

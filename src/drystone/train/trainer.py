@@ -294,6 +294,12 @@ class Trainer(RunBase):
         pairs = plan_demonstrations(cfg, self.gaps, self.recorder, store, on_gap, lambda: self._stop)
         if pairs is None:
             return False
+        if store is not None and cfg.demo_share > 0:  # symmetric sampling: the demonstrations stay
+            for ag in self.agents:
+                try:
+                    ag.buffer.keep()  # type: ignore[attr-defined]
+                except ValueError as exc:
+                    raise ConfigError(str(exc)) from None
         if cfg.bc_weight > 0:
             self.demos = pairs
         if cfg.demos in ("bc", "both") and cfg.bc_updates > 0:
@@ -398,10 +404,16 @@ class Trainer(RunBase):
         for i, ag in enumerate(self.agents):
             if len(ag.buffer) < cfg.warmup:
                 continue
+            share = cfg.demo_share if getattr(ag.buffer, "kept", 0) else 0.0
+            if share:  # the batch's own part needs that many of the agent's own transitions
+                _, own = ag.buffer.split(cfg.learner.batch_size, share)  # type: ignore[attr-defined]
+                if len(ag.buffer) - ag.buffer.kept < own:  # type: ignore[attr-defined]
+                    continue
             ag.credit += cfg.updates_per_step
             while ag.credit >= 1.0:
                 ag.credit -= 1.0
-                batch = ag.buffer.sample(cfg.learner.batch_size)
+                batch = (ag.buffer.sample(cfg.learner.batch_size, share) if share  # type: ignore[call-arg]
+                         else ag.buffer.sample(cfg.learner.batch_size))
                 warm = ag.updates < cfg.critic_warmup  # the critics learn the (cloned) actor's values first
                 if warm:
                     metrics = ag.learner.update(batch, actor=False)  # type: ignore[call-arg]
