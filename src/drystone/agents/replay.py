@@ -105,7 +105,7 @@ class GridReplayBuffer:
     def split(self, batch_size: int, kept_share: float) -> tuple[int, int]:
         """``(k, m)``: how many of a batch :meth:`sample` draws from the kept transitions and from the
         others."""
-        k = min(self.kept, int(round(kept_share * batch_size))) if self.kept else 0
+        k = min(self.kept, round(kept_share * batch_size)) if self.kept else 0
         return k, batch_size - k
 
     @property
@@ -133,8 +133,7 @@ class GridReplayBuffer:
         self.reward[i] = reward
         self.terminal[i] = terminal
         self.pos = (i + 1) % self.capacity
-        if self.pos < self.kept:  # the ring wraps past the kept rows
-            self.pos = self.kept
+        self.pos = max(self.pos, self.kept)  # the ring wraps past the kept rows
         self.size = min(self.size + 1, self.capacity)
         self.added += 1
 

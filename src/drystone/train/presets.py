@@ -227,13 +227,14 @@ def exp53_sac_cpu() -> TrainConfig:
 @_preset("exp5.3-sac-demos")
 def exp53_sac_demos() -> TrainConfig:
     """Exp 5.3 SAC from the planner's demonstrations (issue 12): ``exp5.3-sac-cpu`` with every gap's
-    plan cloned into the actor and put in the replay buffer (``demos=both``), the critics fitted for
-    500 updates before the actor moves, a cloning term of weight 20 after every update and a target
-    entropy of 0.5; 1 500 environment steps.  Measured on the 2-core machine (3 seeds, docs/results.md):
-    8–12 min per seed, planning included; the greedy policy bridges every gap 1–19 on all three seeds
-    after SAC (the clone alone: 56–89 % of gaps 11–19)."""
-    return replace(exp53_sac_cpu(), total_steps=1500, eval_every=0, demos="both", critic_warmup=500,
-                   bc_weight=20.0, learner=replace(exp53_sac_cpu().learner, target_entropy=0.5))
+    plan cloned into the actor and kept in the replay buffer (``demos=both``), half of every batch drawn
+    from the demonstrations (``demo_share=0.5``, symmetric sampling), the critics fitted for 500 updates
+    before the actor moves, a cloning term of weight 20 after every update and a target entropy of 0.5;
+    1 500 environment steps.  Measured on the 2-core machine (3 seeds, docs/results.md): 9 min per seed
+    beside another run, planning included; no gap bucket of the greedy policy ends below the clone's
+    (gaps 11–19: 78/56/89 % → 89/89/100 %)."""
+    return replace(exp53_sac_cpu(), total_steps=1500, eval_every=0, demos="both", demo_share=0.5,
+                   critic_warmup=500, bc_weight=20.0, learner=replace(exp53_sac_cpu().learner, target_entropy=0.5))
 
 
 @_preset("exp5.3-a2c-cpu")
