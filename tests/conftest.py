@@ -64,3 +64,54 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):  # noqa: ANN0
     for key in ("failed", "error"):
         for nodeid in outcomes.get(key, []):
             terminalreporter.write_line(f"  {key.upper()}: {nodeid}")
+
+
+def assert_same_runs(a, b) -> None:
+    """Two training-run directories wrote the same logs (``wall_s`` aside) and end with the same weights
+    (the "resumed = uninterrupted" check of the training tests)."""
+    import torch
+
+    from drystone.train.checkpoints import CHECKPOINT_NAME, load_checkpoint
+    from drystone.train.records import read_csv
+
+    for name in ("episodes.csv", "train.csv", "eval.csv"):
+        ra, rb = ([{k: v for k, v in r.items() if k != "wall_s"} for r in read_csv(d / name)] for d in (a, b))
+        assert len(ra) > 0 and ra == rb, name
+    ca, cb = (load_checkpoint(d / CHECKPOINT_NAME) for d in (a, b))
+    for sa, sb in zip(ca["agents"], cb["agents"], strict=True):
+        for k, v in sa["learner"]["modules"].items():
+            assert torch.equal(v, sb["learner"]["modules"][k]), k
+
+
+class Crash(Exception):
+    """A crash in a training callback (no cleanup, no final checkpoint)."""
+
+
+def crash_stop_resume(cfg, out, crash_at: int = 7, stop_at: int = 10) -> tuple[int, int, object]:
+    """Train ``cfg`` in ``out`` the hard way: crash after episode ``crash_at``, resume, stop gracefully
+    (Ctrl-C) after episode ``stop_at``, resume to the end.  Returns the checkpoint's episode after the
+    crash and after the stop, and the final run result."""
+    from drystone.train.checkpoints import CHECKPOINT_NAME, load_checkpoint
+    from drystone.train.trainer import Trainer
+
+    def crash(t) -> None:
+        if t.episode == crash_at:
+            raise Crash
+
+    def episode() -> int:
+        return int(load_checkpoint(out / CHECKPOINT_NAME)["counters"]["episode"])
+
+    tr = Trainer(cfg, out, tensorboard=False)
+    with pytest.raises(Crash):
+        tr.run(crash)
+    tr.close()
+    after_crash = episode()
+    tr = Trainer.resume(out, tensorboard=False)
+    assert tr.episode == after_crash
+    tr.run(lambda t: t.request_stop() if t.episode == stop_at else None)
+    tr.close()
+    after_stop = episode()
+    tr = Trainer.resume(out, tensorboard=False)
+    result = tr.run()
+    tr.close()
+    return after_crash, after_stop, result

@@ -9,7 +9,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from drystone.train.checkpoints import CHECKPOINT_NAME, load_checkpoint  # noqa: E402
+from conftest import assert_same_runs, crash_stop_resume  # noqa: E402
 from drystone.train.config import ConfigError, TrainConfig  # noqa: E402
 from drystone.train.presets import get_preset  # noqa: E402
 from drystone.train.records import read_csv  # noqa: E402
@@ -26,10 +26,6 @@ def tiny(preset: str, *extra: str) -> TrainConfig:
 
 def rows(out: Path, name: str) -> list[dict[str, str]]:
     return [{k: v for k, v in r.items() if k != "wall_s"} for r in read_csv(out / name)]
-
-
-class Crash(Exception):
-    pass
 
 
 @pytest.mark.parametrize("preset,extra", [
@@ -83,30 +79,12 @@ def test_a_killed_and_resumed_run_with_several_environments_gives_the_same_metri
     assert sum(int(r["length"]) for r in episodes) == result.env_steps
     assert {int(r["episode"]) for r in read_csv(tmp_path / "a" / "eval.csv")} == {6, 12, 14}  # waves end at 3, 6, ...
 
-    def crash(t: Trainer) -> None:
-        if t.episode == 7:
-            raise Crash
-
-    tr = Trainer(cfg, tmp_path / "b", tensorboard=False)
-    with pytest.raises(Crash):
-        tr.run(crash)
-    tr.close()
-    assert load_checkpoint(tmp_path / "b" / CHECKPOINT_NAME)["counters"]["episode"] == 6  # the wave that passed 4
-    tr = Trainer.resume(tmp_path / "b", tensorboard=False)
-    tr.run(lambda t: t.request_stop() if t.episode == 10 else None)  # the wave in flight (10-12) ends first
-    tr.close()
-    assert load_checkpoint(tmp_path / "b" / CHECKPOINT_NAME)["counters"]["episode"] == 12
-    tr = Trainer.resume(tmp_path / "b", tensorboard=False)
-    result = tr.run()
-    tr.close()
+    after_crash, after_stop, result = crash_stop_resume(cfg, tmp_path / "b")
+    # the checkpoint after the crash at 7 is that of the wave that passed 4 (episode 6); the stop at 10
+    # waits for the wave in flight (10-12)
+    assert (after_crash, after_stop) == (6, 12)
     assert result.status == "finished" and result.episodes == 14
-    for name in ("episodes.csv", "train.csv", "eval.csv"):
-        a, b = rows(tmp_path / "a", name), rows(tmp_path / "b", name)
-        assert len(a) > 0 and a == b, name
-    ca, cb = (load_checkpoint(tmp_path / x / CHECKPOINT_NAME) for x in "ab")
-    for sa, sb in zip(ca["agents"], cb["agents"], strict=True):
-        for k, v in sa["learner"]["modules"].items():
-            assert torch.equal(v, sb["learner"]["modules"][k]), k
+    assert_same_runs(tmp_path / "a", tmp_path / "b")
 
 
 def test_several_environments_change_the_collection_not_the_update_ratio(tmp_path):

@@ -16,6 +16,8 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("torch_geometric")
 
+from conftest import assert_same_runs, crash_stop_resume
+
 from drystone.commands.train import add_commands
 from drystone.train.checkpoints import CHECKPOINT_NAME, load_checkpoint
 from drystone.train.config import ConfigError, TrainConfig, known_keys, parse_value
@@ -87,10 +89,6 @@ def test_presets_are_the_thesis_tables():
 
 
 # ------------------------------------------------------------------ resume = uninterrupted
-class Crash(Exception):
-    pass
-
-
 def rows(out: Path, name: str) -> list[dict[str, str]]:
     return [{k: v for k, v in r.items() if k != "wall_s"} for r in read_csv(out / name)]
 
@@ -112,35 +110,11 @@ def test_a_killed_and_resumed_run_gives_the_same_metrics(tmp_path, preset, extra
     run_straight(cfg, tmp_path / "a")
 
     # crash (no cleanup, no final checkpoint) after episode 7: the last checkpoint is at episode 4 and
-    # the logs already hold rows of episodes 5-7
-    def crash(t: Trainer) -> None:
-        if t.episode == 7:
-            raise Crash
-
-    tr = Trainer(cfg, tmp_path / "b", tensorboard=False)
-    with pytest.raises(Crash):
-        tr.run(crash)
-    tr.close()
-    assert load_checkpoint(tmp_path / "b" / CHECKPOINT_NAME)["counters"]["episode"] == 4
-    assert len(read_csv(tmp_path / "b" / "episodes.csv")) == 7
-    # a graceful stop (Ctrl-C) after episode 10, then the rest
-    tr = Trainer.resume(tmp_path / "b", tensorboard=False)
-    assert tr.episode == 4
-    tr.run(lambda t: t.request_stop() if t.episode == 10 else None)
-    tr.close()
-    assert load_checkpoint(tmp_path / "b" / CHECKPOINT_NAME)["counters"]["episode"] == 10
-    tr = Trainer.resume(tmp_path / "b", tensorboard=False)
-    result = tr.run()
-    tr.close()
+    # the logs already hold rows of episodes 5-7 (truncated on resume); a graceful stop after 10
+    after_crash, after_stop, result = crash_stop_resume(cfg, tmp_path / "b")
+    assert (after_crash, after_stop) == (4, 10)
     assert result.status == "finished" and result.episodes == 14
-    for name in ("episodes.csv", "train.csv", "eval.csv"):
-        a, b = rows(tmp_path / "a", name), rows(tmp_path / "b", name)
-        assert len(a) > 0 and a == b, name
-    ca = load_checkpoint(tmp_path / "a" / CHECKPOINT_NAME)
-    cb = load_checkpoint(tmp_path / "b" / CHECKPOINT_NAME)
-    for sa, sb in zip(ca["agents"], cb["agents"]):
-        for k, v in sa["learner"]["modules"].items():
-            assert torch.equal(v, sb["learner"]["modules"][k]), k
+    assert_same_runs(tmp_path / "a", tmp_path / "b")
 
 
 def test_checkpoint_holds_optimiser_buffer_and_generators(tmp_path):
