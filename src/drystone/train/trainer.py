@@ -379,14 +379,11 @@ class Trainer(RunBase):
     def _next_start(self) -> tuple[int, dict[str, Any] | None, int]:
         """``(seed, reset options, shift)`` of the next training episode, drawn from the run's generator."""
         seed = int(self.rng.integers(2**31 - 1))
-        options = None
-        if self.train_gaps is not None:  # a subset of the gaps (generalisation runs)
-            options = {"gap": int(self.train_gaps[int(self.rng.integers(len(self.train_gaps)))])}
-        shift = 0
-        if self.tasks.shift:  # translated tasks (train_shift)
-            gaps = self.tasks.gaps
-            gap = options["gap"] if options else int(gaps[int(self.rng.integers(len(gaps)))])
-            shift, options = self.tasks.draw(self.rng, gap)
+        if self.train_gaps is None and not self.tasks.shift:
+            return seed, None, 0  # the environment draws the gap
+        # a subset of the gaps (train_gaps) and/or translated tasks (train_shift)
+        gaps = self.tasks.gaps
+        shift, options = self.tasks.draw(self.rng, int(gaps[int(self.rng.integers(len(gaps)))]))
         return seed, options, shift
 
     def _end_episode(self, result: EpisodeResult, callback: Callable[[Trainer], None] | None) -> None:
