@@ -17,7 +17,7 @@ from drystone.sim import Physics, StaticsModel, StaticsSolver, Structure, catalo
 from drystone.sim.shapes import make_shape, match_translation
 from drystone.sim.structure import BlockPlacement, PlacementError, PlacementStatus
 
-FLATS = ("col_start", "row_index", "value", "_rows", "_blocks", "_iface_i", "_iface_f")
+FLATS = ("col_start", "row_index", "value", "_rows", "_blocks", "_iface")
 
 
 def incremental(spec: fileio.StructureSpec) -> Structure:
@@ -57,7 +57,7 @@ def assert_same(a: Structure, b: Structure) -> None:
     assert a.contacts == b.contacts and a._component == b._component and a.connected == b.connected
     ra, rb = a._regions(), b._regions()
     assert ra[0] == rb[0] and np.array_equal(a.region, b.region)
-    assert len(ra[1]) == len(rb[1]) and all(np.array_equal(p, q) for p, q in zip(ra[1], rb[1]))
+    assert len(ra[1]) == len(rb[1]) and all(np.array_equal(p.xy(), q.xy()) for p, q in zip(ra[1], rb[1]))
     assert np.array_equal(a.dstar, b.dstar) and not a.dstar.flags.writeable
     assert np.array_equal(a.obstacles, b.obstacles)
     assert_same_model(a.model, b.model)
@@ -369,3 +369,84 @@ def test_no_failure_points_flag(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert {**full, "failure_points": None} == short
     assert main(["check", str(path), "--no-failure-points"]) == 0
     assert "UNSTABLE" in capsys.readouterr().out
+
+
+def _replay(seed: int) -> tuple[Structure, list[Structure]]:
+    """A random structure's blocks placed one by one on its grounds (every intermediate kept)."""
+    s = random_file_structure(seed, 14)
+    base = Structure.empty(s.width, s.height, s.physics)
+    for g in s.grounds:
+        base = base.add_ground(g.cells, friction=g.friction)
+    out, t = [], base
+    for b in s.blocks:
+        t = t.place(b.shape, b.offset, friction=b.friction).structure
+        out.append(t)
+    return base, out
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_offset_cache_cold_warm_and_evicted_give_the_same_structures(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Structure.place reads a shape's tables translated to the offset from a per-offset cache: a
+    cold cache (tables rebuilt), a warm one and one that keeps evicting build identical structures."""
+    from drystone.sim import structure as sm
+
+    sm._shape_tables.cache_clear()
+    _, cold = _replay(seed)
+    _, warm = _replay(seed)
+    monkeypatch.setattr(sm, "_TRANSLATED_PER_SHAPE", 1)
+    sm._shape_tables.cache_clear()
+    _, evicted = _replay(seed)
+    assert len(cold) == len(warm) == len(evicted)
+    for a, b, c in zip(cold, warm, evicted):
+        assert_same(a, b)
+        assert_same(a, c)
+    assert all(len(t.at) <= 1 for t in [sm._shape_tables(b.shape, c.physics.kernel, c._occ.shape[1] * 2) for c in evicted[-1:] for b in c.blocks])
+
+
+def test_translated_tables_are_the_shape_tables_moved() -> None:
+    """The cached translation of a shape's tables: cells, probe and vertices moved by the offset,
+    moments gaining shift × direction, contact points the shift, directions unchanged."""
+    from drystone.sim import structure as sm
+
+    s = gap_layout(4)
+    shape = catalogue("linkr")
+    stride = s._occ.shape[1] * 2
+    tab = sm._shape_tables(shape, s.physics.kernel, stride)
+    dx, dy = 5, 3
+    at = sm._translated(tab, dx, dy, stride)
+    assert sm._translated(tab, dx, dy, stride) is at
+    sx, sy = dx + 0.5 * dy, np.sqrt(3) / 2 * dy
+    assert np.allclose(at.shift, (sx, sy)) and not at.columns.flags.writeable
+    base = (dx + 2) * stride + (dy + 2) * 2
+    assert np.array_equal(at.cells, tab.cell_flat + base) and np.array_equal(at.probe, tab.probe + base)
+    assert np.allclose(at.points, lattice.lattice_to_xy(shape.boundary_vertices + (dx, dy)))
+    own = tab.own.copy()
+    own[..., 2] += sx * tab.moment_x - sy * tab.moment_y
+    assert np.allclose(at.columns[:, 0:18].reshape(-1, 6, 3), own)
+    assert np.array_equal(at.columns[:, 18:34], tab.columns[:, 18:34])
+    assert np.allclose(at.columns[:, 34:38], tab.columns[:, 34:38] + (sx, sy, sx, sy))
+
+
+def test_element_is_immutable_pickles_and_computes_its_cells() -> None:
+    """Element: cells = shape cells + offset (read-only, computed when first read), no attribute can
+    be set, pickle and weak references work."""
+    import pickle
+    import weakref
+
+    from drystone.sim.structure import Element
+
+    hexagon = catalogue("hexagon")
+    e = Element.at(hexagon, (3, 4))
+    assert e._cells is None
+    assert np.array_equal(e.cells, hexagon.cells + (3, 4, 0)) and not e.cells.flags.writeable
+    assert e.cells is e.cells
+    with pytest.raises(AttributeError, match="immutable"):
+        e.offset = (0, 0)  # type: ignore[misc]
+    with pytest.raises(AttributeError, match="immutable"):
+        del e.friction
+    f = pickle.loads(pickle.dumps(e))
+    assert (f.shape.key, f.offset, f.friction, f.is_ground) == (hexagon.key, (3, 4), None, False)
+    assert np.array_equal(f.cells, e.cells)
+    assert weakref.ref(e)() is e
+    s = gap_layout(3).place(hexagon, (2, 0)).structure
+    assert np.array_equal(s.blocks[0].cells, hexagon.cells + (2, 0, 0))

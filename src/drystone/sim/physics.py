@@ -107,7 +107,7 @@ _ROBOT_ENTRY_COLUMN = np.array([0, 0, 1, 1, 2, 2, 3, 3, 4, 5], dtype=np.int32)
 _ROBOT_COLUMN_START = np.array([0, 2, 4, 6, 8, 9], dtype=np.int32)
 _ROBOT_ENTRIES = 10
 _ARANGE3_32 = np.arange(3, dtype=np.int32)
-_NO_IFACE = np.zeros((0, 3), dtype=np.int32)
+_IFACE_WIDTH = 11  # an interface's row in StaticsModel._iface: n̂, t̂, p1, p2, owner, support element, support block
 _TEMPLATE_COLUMNS = 6 * 64  # templates below cover blocks with up to 64 interfaces (grown on demand)
 
 
@@ -260,8 +260,7 @@ class StaticsModel:
 
     __slots__ = (
         "_blocks",
-        "_iface_f",
-        "_iface_i",
+        "_iface",
         "_rows",
         "col_start",
         "n_blocks",
@@ -284,12 +283,12 @@ class StaticsModel:
         self.value = Flat.empty(np.float64, capacity=512)
         self._rows = Flat.empty(np.float64, (2,), capacity=256)  # row lower, upper bound
         self._blocks = Flat.empty(np.float64, (4,))  # first row, mass, centroid x, y
-        self._iface_i = Flat.empty(np.int32, (3,))  # owner block, support element, support block
-        self._iface_f = Flat.empty(np.float64, (8,))  # n̂, t̂, p1, p2
+        # n̂, t̂, p1, p2, then owner block, support element, support block (small integers, exact)
+        self._iface = Flat.empty(np.float64, (_IFACE_WIDTH,))
 
     def _copy(self) -> StaticsModel:
         new = StaticsModel.__new__(StaticsModel)
-        new._blocks, new._iface_f, new._iface_i, new._rows = self._blocks, self._iface_f, self._iface_i, self._rows
+        new._blocks, new._iface, new._rows = self._blocks, self._iface, self._rows
         new.col_start, new.n_blocks, new.n_cols, new.n_interfaces = (
             self.col_start, self.n_blocks, self.n_cols, self.n_interfaces
         )
@@ -325,32 +324,32 @@ class StaticsModel:
     @property
     def iface_block(self) -> IntArray:
         """``[n_interfaces]`` owner (newer) block of each interface."""
-        return self._iface_i.array[:, 0].astype(np.int64)
+        return self._iface.array[:, 8].astype(np.int64)
 
     @property
     def iface_support(self) -> IntArray:
         """``[n_interfaces]`` element id of each interface's support."""
-        return self._iface_i.array[:, 1].astype(np.int64)
+        return self._iface.array[:, 9].astype(np.int64)
 
     @property
     def iface_support_block(self) -> IntArray:
         """``[n_interfaces]`` block index of the support, -1 for a ground."""
-        return self._iface_i.array[:, 2].astype(np.int64)
+        return self._iface.array[:, 10].astype(np.int64)
 
     @property
     def iface_normal(self) -> FloatArray:
         """``[n_interfaces, 2]`` normal ``n̂`` (from the support into the owner)."""
-        return cast(FloatArray, self._iface_f.array[:, 0:2])
+        return cast(FloatArray, self._iface.array[:, 0:2])
 
     @property
     def iface_tangent(self) -> FloatArray:
         """``[n_interfaces, 2]`` tangent ``t̂``."""
-        return cast(FloatArray, self._iface_f.array[:, 2:4])
+        return cast(FloatArray, self._iface.array[:, 2:4])
 
     @property
     def iface_points(self) -> FloatArray:
         """``[n_interfaces, 2, 2]`` contact points ``p1, p2``."""
-        return cast(FloatArray, self._iface_f.array[:, 4:8].reshape(-1, 2, 2))
+        return cast(FloatArray, self._iface.array[:, 4:8].reshape(-1, 2, 2))
 
     def lineage(self) -> tuple[int, ...]:
         """Identities of the underlying buffers; equal lineages mean one model extends the other."""
@@ -459,7 +458,7 @@ class StaticsModel:
                 vals[:, o + 3] = 1.0
                 vals[::3, o + 3] = -friction
                 if n_sup:
-                    first = cast(FloatArray, self._blocks.array[support_blocks, 0])
+                    first = cast(FloatArray, self._blocks.array[:, 0].take(support_blocks))
                     rows.reshape(q, 6, 7)[:, :, 0:3] = first[:, None, None] + _ARANGE3
                     np.negative(own6, out=vals.reshape(q, 6, 7)[:, :, 0:3])
                 np.add(_column_steps(n_col, per), nnz, out=cs)
@@ -496,13 +495,12 @@ class StaticsModel:
         new._blocks, blk = self._blocks.reserve(1)
         blk[0] = (r0, mass, cx, cy)
         b = self.n_blocks
-        new._iface_i, ifi = self._iface_i.reserve(q)
-        new._iface_f, iff = self._iface_f.reserve(q)
+        new._iface, ifc = self._iface.reserve(q)
         if q:
-            ifi[:, 0] = b
-            ifi[:, 1] = support_elements
-            ifi[:, 2] = support_blocks
-            iff[...] = frames
+            ifc[:, 0:8] = frames
+            ifc[:, 8] = b
+            ifc[:, 9] = support_elements
+            ifc[:, 10] = support_blocks
         new.n_blocks = b + 1
         new.n_interfaces = self.n_interfaces + q
         new.n_cols = self.n_cols + n_col
@@ -587,17 +585,16 @@ class StaticsModel:
         block_f[:, 0] = first
         block_f[:, 1] = mass
         block_f[:, 2:4] = centroid
-        iface_i = np.empty((n_if, 3), dtype=np.int32)
-        iface_i[:, 0] = owner + b0
-        iface_i[:, 1] = support_elements
-        iface_i[:, 2] = sup_block
-        iface_f = np.empty((n_if, 8))
-        iface_f[:, 0:2] = normals
-        iface_f[:, 2:4] = tangents
-        iface_f[:, 4:8] = np.asarray(points).reshape(n_if, 4)
+        iface = np.empty((n_if, _IFACE_WIDTH))
+        iface[:, 0:2] = normals
+        iface[:, 2:4] = tangents
+        iface[:, 4:8] = np.asarray(points).reshape(n_if, 4)
+        iface[:, 8] = owner + b0
+        iface[:, 9] = support_elements
+        iface[:, 10] = sup_block
         parts = (
             ("_rows", bounds), ("col_start", starts.astype(np.int32)), ("row_index", idx), ("value", val),
-            ("_blocks", block_f), ("_iface_i", iface_i), ("_iface_f", iface_f),
+            ("_blocks", block_f), ("_iface", iface),
         )
         for name, arr in parts:
             if b0:

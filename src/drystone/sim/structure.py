@@ -26,7 +26,7 @@ import enum
 import math
 import threading
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import NamedTuple, Protocol
 
@@ -77,29 +77,66 @@ class PlacementError(ValueError):
         self.status = status
 
 
-@dataclass(frozen=True, eq=False)
 class Element:
-    """A ground or a block placed in a structure.
+    """A ground or a block placed in a structure (immutable; compared by identity).
 
     Attributes:
         shape: its shape (anchored); ``offset`` the ``(dx, dy)`` translation of the anchor.
-        cells: ``[n, 3]`` absolute cells.
+        cells: ``[n, 3]`` absolute cells (read-only; computed when first read unless given).
         friction: μ of the interfaces this element owns (``None``: the structure default).
         is_ground: grounds absorb any force and own no interfaces.
     """
 
+    __slots__ = ("__weakref__", "_cells", "friction", "is_ground", "offset", "shape")
+
     shape: Shape
     offset: tuple[int, int]
-    cells: IntArray
-    friction: float | None = None
-    is_ground: bool = False
+    friction: float | None
+    is_ground: bool
+    _cells: IntArray | None
+
+    def __init__(
+        self, shape: Shape, offset: tuple[int, int], cells: IntArray | None = None,
+        friction: float | None = None, is_ground: bool = False,
+    ) -> None:
+        """``cells``: ``[n, 3]`` the absolute cells (``shape.cells`` translated by ``offset``), or
+        None to compute them when first read."""
+        setattr_ = object.__setattr__
+        setattr_(self, "shape", shape)
+        setattr_(self, "offset", offset)
+        setattr_(self, "_cells", cells)
+        setattr_(self, "friction", friction)
+        setattr_(self, "is_ground", is_ground)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"Element is immutable: cannot set {name!r}")
+
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"Element is immutable: cannot delete {name!r}")
+
+    def __reduce__(self) -> tuple[type[Element], tuple[object, ...]]:
+        return (Element, (self.shape, self.offset, self._cells, self.friction, self.is_ground))
+
+    def __repr__(self) -> str:
+        return (
+            f"Element(shape={self.shape!r}, offset={self.offset!r}, friction={self.friction!r}, "
+            f"is_ground={self.is_ground!r})"
+        )
+
+    @property
+    def cells(self) -> IntArray:
+        """``[n, 3]`` absolute cells (read-only)."""
+        c = self._cells
+        if c is None:
+            c = np.add(self.shape.cells, (self.offset[0], self.offset[1], 0))
+            c.setflags(write=False)
+            object.__setattr__(self, "_cells", c)
+        return c
 
     @staticmethod
     def at(shape: Shape, offset: tuple[int, int], friction: float | None = None, is_ground: bool = False) -> Element:
-        """The element of ``shape`` translated by ``offset``."""
-        cells = shape.cells + np.array([offset[0], offset[1], 0], dtype=np.int64)
-        cells.setflags(write=False)
-        return Element(shape, (int(offset[0]), int(offset[1])), cells, friction, is_ground)
+        """The element of ``shape`` translated by ``offset`` (its cells computed when first read)."""
+        return Element(shape, (int(offset[0]), int(offset[1])), None, friction, is_ground)
 
     @property
     def sides(self) -> IntArray:
@@ -172,6 +209,48 @@ class _ShapeTables:
     orientation_list: tuple[int, ...]  # orientation, as Python ints
     centroid_xy: tuple[float, float]  # centroid, as Python floats
     probe: IntArray  # [n + m + u] cell_flat, across_flat, then the u distinct vertex cells not in the shape
+    at: dict[tuple[int, int], _Translated] = field(default_factory=dict, compare=False, repr=False)
+    """The shape's tables translated to each offset used so far (:func:`_translated`)."""
+
+
+class _Translated(NamedTuple):
+    """A shape's tables translated by an offset ``(dx, dy)`` (all read-only; see :func:`_translated`)."""
+
+    shift_x: float  # cartesian translation of the anchor: dx + dy / 2
+    shift_y: float  # √3/2 · dy
+    shift: FloatArray  # [2] (shift_x, shift_y)
+    probe: IntArray  # [n + m + u] _ShapeTables.probe at the offset (flat occupancy indices)
+    cells: IntArray  # [n] flat occupancy indices of the cells
+    columns: FloatArray  # [m, 38] _ShapeTables.columns with the moments and contact points translated
+    points: FloatArray  # [v, 2] cartesian boundary vertices
+
+
+_TRANSLATED_PER_SHAPE = 8192
+"""Most offsets kept per shape table (a grid of W × H has W · H; beyond, the cache starts again)."""
+
+
+def _translated(tab: _ShapeTables, dx: int, dy: int, stride: int) -> _Translated:
+    """``tab`` translated by ``(dx, dy)``, computed once per offset and kept in ``tab.at``.
+
+    The columns are translated as a placement needs them: a moment ``p × d`` gains ``shift × d``
+    (the same float operations as translating the gathered rows of a placement's interfaces)."""
+    got = tab.at.get((dx, dy))
+    if got is not None:
+        return got
+    sx = dx + 0.5 * dy
+    sy = lattice.SQRT3_2 * dy
+    shift = np.array((sx, sy))
+    base = (dx + _GUARD) * stride + (dy + _GUARD) * 2
+    columns = tab.columns.copy()
+    columns[:, 0:18].reshape(-1, 6, 3)[..., 2] += sx * columns[:, 18:24] - sy * columns[:, 24:30]
+    columns[:, 34:38].reshape(-1, 2, 2)[...] += shift
+    out = _Translated(sx, sy, shift, tab.probe + base, tab.cell_flat + base, columns, tab.vertex_xy + shift)
+    for arr in (shift, out.probe, out.cells, columns, out.points):
+        arr.setflags(write=False)
+    if len(tab.at) >= _TRANSLATED_PER_SHAPE:
+        tab.at.clear()
+    tab.at[(dx, dy)] = out
+    return out
 
 
 def _flat_index(cells: IntArray, stride: int) -> IntArray:
@@ -278,6 +357,7 @@ class _Analysis(NamedTuple):
 
     element: Element
     tables: _ShapeTables
+    at: _Translated  # the tables at the placement's offset
     contact: list[int]  # [q] indices of the outer sides that face an element (the interfaces)
     supports: list[int]  # [q] element id across each interface
     shift_x: float  # cartesian translation of the anchor
@@ -291,13 +371,40 @@ class _Analysis(NamedTuple):
     connected: bool
 
 
+class _RegionPoints:
+    """The cartesian vertices of a region's elements, ``[2, k]`` (x row, y row), kept as the chunks
+    the elements added and joined into one read-only array when first read (:meth:`xy`).
+
+    A structure that adds a block to the region gets a new object (the chunks so far and the
+    block's); the others share it, so each joined array is built once."""
+
+    __slots__ = ("_chunks",)
+
+    def __init__(self, chunks: list[FloatArray]) -> None:
+        self._chunks = chunks
+
+    def with_points(self, points: FloatArray) -> _RegionPoints:
+        """These points and ``points`` ``[v, 2]`` of one more element."""
+        return _RegionPoints([*self._chunks, points.T])
+
+    def xy(self) -> FloatArray:
+        """``[2, k]`` all the points (read-only)."""
+        chunks = self._chunks
+        if len(chunks) > 1:
+            joined = np.concatenate(chunks, axis=1)
+            joined.setflags(write=False)
+            self._chunks = [joined]
+            return joined
+        return chunks[0]  # (the first chunk, a ground's, is read-only)
+
+
 class _PendingRegions(NamedTuple):
     """What :meth:`Structure.place_all` leaves for the regions and ``d*`` (computed when first read):
     the parent's region of every element, region points and ``d*``, then per new block its shape
     tables, ``[B, 2]`` cartesian shifts, side supports and vertex touches."""
 
     region: tuple[int, ...]
-    region_points: tuple[FloatArray, ...]
+    region_points: tuple[_RegionPoints, ...]
     dstar: FloatArray
     tables: tuple[_ShapeTables, ...]
     shift: FloatArray
@@ -350,23 +457,26 @@ def _merged(comp: list[int], eid: int, touching: tuple[int, ...]) -> None:
 
 
 def _dstar_after(
-    dstar: FloatArray, region: int, points: FloatArray, region_points: Sequence[FloatArray]
+    dstar: FloatArray, region: int, points: FloatArray, region_points: Sequence[_RegionPoints]
 ) -> tuple[FloatArray, bool]:
     """``d*`` ``[G, G]`` after a block with boundary vertices ``points`` ``[v, 2]`` joins ``region``
-    (``region_points``: ``[2, k_i]`` per region; read-only: ``dstar`` itself when nothing changed), and whether that lowered a distance by more
-    than CLOSER_TOLERANCE."""
+    (read-only: ``dstar`` itself when nothing changed), and whether that lowered a distance by more
+    than CLOSER_TOLERANCE.  A region's points are read only when it can get closer."""
     out = dstar
+    row = dstar[region].tolist()
     for i, other in enumerate(region_points):
-        if i == region:
+        limit = row[i] - CLOSER_TOLERANCE
+        if i == region or limit <= 0.0:  # a distance is never below 0: nothing can get closer
             continue
-        d = _min_distance(points, other)
-        if d < out[region, i] - CLOSER_TOLERANCE:
+        d = _min_distance(points, other.xy())
+        if d < limit:
             if out is dstar:
                 out = dstar.copy()
             out[region, i] = out[i, region] = d
     if out is dstar:
         return dstar, False
-    out = _relax(out)
+    if len(out) > 2:  # with two regions the shortest-path relaxation changes nothing (zero diagonal)
+        out = _relax(out)
     out.setflags(write=False)
     return out, True
 
@@ -421,7 +531,7 @@ class Structure:
     _flat: Int32Array  # the same, flattened (a read-only view)
     model: StaticsModel
     _region: tuple[int, ...]  # region of every element (-1: none)
-    _region_points: tuple[FloatArray, ...]  # [2, k_i] cartesian vertices (x row, y row) of region i's elements
+    _region_points: tuple[_RegionPoints, ...]  # cartesian vertices of region i's elements
     _dstar: FloatArray  # [G, G] (see dstar)
     _pending: _PendingRegions | None  # regions and d* not computed yet (place_all)
     _memo: dict[tuple[int, int, int], tuple[Shape, _Analysis]] | None  # previews, for place()
@@ -490,11 +600,6 @@ class Structure:
 
     def _tables(self, shape: Shape) -> _ShapeTables:
         return _shape_tables(shape, self.physics.kernel, self._occ.shape[1] * 2)
-
-    def _base(self, dx: int, dy: int) -> int:
-        """Flat occupancy index of the anchor cell ``(dx, dy, 0)``."""
-        stride: int = self._occ.shape[1] * 2
-        return (dx + _GUARD) * stride + (dy + _GUARD) * 2
 
     # ------------------------------------------------------------------ queries
     @property
@@ -571,7 +676,7 @@ class Structure:
         """``[G, G]`` free-air distance ``d*`` between the regions (read-only; module docstring)."""
         return self._regions()[2]
 
-    def _regions(self) -> tuple[tuple[int, ...], tuple[FloatArray, ...], FloatArray]:
+    def _regions(self) -> tuple[tuple[int, ...], tuple[_RegionPoints, ...], FloatArray]:
         """``(region of every element, region points, d*)``, computing what :meth:`place_all` left."""
         p = self._pending
         if p is not None:
@@ -584,8 +689,7 @@ class Structure:
                 if r >= 0:
                     pts = tab.vertex_xy + p.shift[i]
                     dstar, _ = _dstar_after(dstar, r, pts, points)
-                    points[r] = np.concatenate([points[r], pts.T], axis=1)
-                    points[r].setflags(write=False)
+                    points[r] = points[r].with_points(pts)
             self._region, self._region_points, self._dstar = tuple(region), tuple(points), dstar
             self._pending = None
         return self._region, self._region_points, self._dstar
@@ -629,13 +733,13 @@ class Structure:
         dstar = np.zeros((r + 1, r + 1))
         dstar[:r, :r] = self._dstar
         for i, other in enumerate(self._region_points):
-            dstar[i, r] = dstar[r, i] = _min_distance(pts, other)
+            dstar[i, r] = dstar[r, i] = _min_distance(pts, other.xy())
         s._dstar = _relax(dstar)
         s._dstar.setflags(write=False)
         s._region = (*self._region, r)
         pts_t = np.ascontiguousarray(pts.T)
         pts_t.setflags(write=False)
-        s._region_points = (*self._region_points, pts_t)
+        s._region_points = (*self._region_points, _RegionPoints([pts_t]))
         touching = self._touching(element)
         comp = [*self._component, eid]
         if touching:
@@ -709,12 +813,9 @@ class Structure:
         mu = self.physics.friction if friction is None else friction
         mass = self.physics.density * shape.n_cells
         sx, sy = an.shift_x, an.shift_y
-        # translate the precomputed columns: a moment p × d gains shift × d
-        geo = tab.columns[contact]  # [q, 38]
+        geo = an.at.columns[contact]  # [q, 38] (translated: a moment p × d gained shift × d)
         own = geo[:, 0:18].reshape(-1, 6, 3)
-        own[..., 2] += sx * geo[:, 18:24] - sy * geo[:, 24:30]
         frames = geo[:, 30:38]
-        frames[:, 4:8] += (sx, sy, sx, sy)
         cx, cy = tab.centroid_xy
         s = self._copy()
         s.model = self.model._add_one(
@@ -723,7 +824,7 @@ class Structure:
         )
         s.elements = (*self.elements, element)
         occ = self._occ.copy()
-        occ.reshape(-1)[tab.cell_flat + self._base(*element.offset)] = eid
+        occ.reshape(-1)[an.at.cells] = eid
         s._set_occ(occ)
         touching = an.touching
         if touching:
@@ -738,8 +839,7 @@ class Structure:
         if region >= 0:
             s._dstar = an.dstar
             rp = list(self._region_points)
-            rp[region] = np.concatenate([rp[region], an.points.T], axis=1)
-            rp[region].setflags(write=False)
+            rp[region] = rp[region].with_points(an.points)
             s._region_points = tuple(rp)
         if held_by is not None:
             holds = list(self.holds)
@@ -909,13 +1009,13 @@ class Structure:
             raise PlacementError(PlacementStatus.OUT_OF_BOUNDS, "the block is out of bounds")
         # a few dozen entries: Python lists are faster than numpy here
         # (the block's own cells are empty once it fits: its vertex cells among them touch nothing)
-        found: list[int] = self._flat[tab.probe + self._base(dx, dy)].tolist()
+        at = _translated(tab, dx, dy, self._occ.shape[1] * 2)
+        found: list[int] = self._flat[at.probe].tolist()
         n_cells, n_sides_all = len(tab.cell_flat), len(tab.across_flat)
         if found[:n_cells].count(_EMPTY) != n_cells:
             raise PlacementError(PlacementStatus.COLLISION, "the block is collision")
-        element = Element.at(shape, (dx, dy), friction)
-        sx = dx + 0.5 * dy
-        sy = lattice.SQRT3_2 * dy
+        element = Element(shape, (dx, dy), None, friction)
+        sx, sy = at.shift_x, at.shift_y
         touched = found[n_cells : n_cells + n_sides_all]
         contact = [i for i, e in enumerate(touched) if e >= 0]
         sup_elem = [touched[i] for i in contact]
@@ -924,7 +1024,10 @@ class Structure:
         for i in contact:
             counts[orientation[i]] += 1
         n_sides = np.array(counts, dtype=np.intp)
-        touching = tuple(sorted({e for e in found[n_cells + n_sides_all :] if e >= 0}))
+        near = set(found[n_cells + n_sides_all :])
+        near.discard(_EMPTY)
+        near.discard(_OBSTACLE)
+        touching = tuple(sorted(near))
         # connection after the placement: the touched components merge with the new block
         comp = self._component
         ng = self.n_grounds
@@ -934,12 +1037,12 @@ class Structure:
         # regions and d*
         regions, region_points, dstar = self._regions()
         region = _region_of(regions, sup_elem, touching)
-        pts = tab.vertex_xy + np.array([sx, sy])
+        pts = at.points
         closer = False
         if region >= 0:
             dstar, closer = _dstar_after(dstar, region, pts, region_points)
         return _Analysis(
-            element, tab, contact, sup_elem, sx, sy, pts, n_sides, closer, region, touching, dstar, connected
+            element, tab, at, contact, sup_elem, sx, sy, pts, n_sides, closer, region, touching, dstar, connected
         )
 
     def relative_offset(self, support: int, support_side: int, shape: Shape, new_side: int, k: int) -> tuple[int, int]:
