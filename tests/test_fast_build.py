@@ -154,7 +154,7 @@ def test_place_all_keeps_the_parent_and_warm_starts() -> None:
     base = gap_layout(5)
     half = base.place_all(items[:6])
     before = (half.occupancy().copy(), half.model.n_cols, half.model.row_index.array.copy(), half.dstar.copy())
-    solver = StaticsSolver()
+    solver = StaticsSolver(warm_min_blocks=0)  # (small models are loaded from scratch by default)
     half.stability(solver)
     more = half.place_all(items[6:8])
     assert more.model.lineage() == half.model.lineage()  # extends the parent's arrays: a warm start

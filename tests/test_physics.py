@@ -259,6 +259,32 @@ def test_warm_and_cold_solves_agree():
     assert warm.cold_loads < warm.solves  # the warm path was used
 
 
+def test_small_models_load_from_scratch_large_ones_extend():
+    """Below ``warm_min_blocks`` every model is loaded from scratch; from it on, a model extending the
+    last one is loaded incrementally; the verdicts and objectives agree with a fresh solver."""
+    rng = np.random.default_rng(3)
+    shapes = [catalogue(n) for n in ("hexagon", "linkr", "linkl", "linkh")]
+    from drystone.sim import feasible_placements
+    from drystone.sim.physics import WARM_MIN_BLOCKS
+
+    solver = StaticsSolver()
+    assert solver.warm_min_blocks == WARM_MIN_BLOCKS
+    s = gap_layout(6)
+    loads = []
+    for _ in range(WARM_MIN_BLOCKS + 4):
+        fp = feasible_placements(s, shapes)
+        q = int(np.argmin(fp.offset[:, 1] + rng.random(len(fp))))
+        s = s.place(shapes[int(fp.shape[q])], tuple(int(v) for v in fp.offset[q])).structure
+        before = solver.cold_loads
+        a, b = s.stability(solver, forces=True), s.stability(StaticsSolver(), forces=True)
+        assert a.status == b.status
+        if a.stable:
+            assert a.objective == pytest.approx(b.objective, rel=1e-7, abs=1e-7)
+        loads.append((s.n_blocks, solver.cold_loads - before))
+    assert all(cold == 1 for n, cold in loads if n < WARM_MIN_BLOCKS)
+    assert all(cold == 0 for n, cold in loads if n > WARM_MIN_BLOCKS)  # (the first at the threshold may load)
+
+
 def test_solver_failure_is_an_error_status_not_stable(monkeypatch):
     from drystone.sim import physics
 
@@ -289,7 +315,7 @@ def test_a_warm_solve_that_errors_is_retried_from_scratch():
                 return StaticsResult(Status.ERROR, "Unknown", holds, model)
             return super()._run(model, holds, forces)
 
-    solver = Flaky()
+    solver = Flaky(warm_min_blocks=0)
     s = on_triangle()
     assert s.stability(solver).stable
     s2 = s.place_relative(1, 0, H, 0, 0).structure

@@ -50,16 +50,15 @@ _OBSTACLE_ROW, _EMPTY_ROW = 0, 1  # rows of the per-element value tables: occupa
 def _padded_rows(s: Structure) -> np.ndarray:
     """``[2, W+1, H+1]`` (indexed ``[r, x, y]``) row of every cell in a per-element value table:
     ``occupancy + 2`` (0 obstacle, 1 empty, ``2 + e`` element ``e``), the guard column and row empty."""
-    w, h = s.width, s.height
-    rows = np.full((2, w + 1, h + 1), _EMPTY_ROW, dtype=np.int64)
-    np.add(s.occupancy().transpose(2, 0, 1), 2, out=rows[:, :w, :h])
-    return rows
+    return np.add(s.occupancy_view(1).transpose(2, 0, 1), 2)  # (the guard cells read -1: empty)
 
 
 def _fill(out: np.ndarray, table: np.ndarray, rows: np.ndarray) -> None:
     """Write ``table`` ``[n_elements + 2, m]`` (float64) looked up at ``rows`` into ``out`` ``[2m, W+1,
     H+1]`` (float32), channel ``2c + r`` holding column ``c`` for cells with orientation ``r``."""
-    out[...] = np.take(table.T.astype(np.float32), rows, axis=1).reshape(out.shape)
+    m = table.shape[1]
+    assert out.flags.c_contiguous  # (so that the reshape below is a view written in place)
+    np.take(table.T.astype(np.float32), rows, axis=1, out=out.reshape(m, *rows.shape), mode="clip")
 
 
 def _holder_region(s: Structure) -> tuple[np.ndarray, np.ndarray]:

@@ -38,7 +38,7 @@ from typing import Literal
 import numpy as np
 
 from drystone.sim.episode import Action, ActionKind, Placement
-from drystone.sim.structure import Placed, PlacementStatus, Structure
+from drystone.sim.structure import Placed, PlacementError, PlacementStatus, Structure
 from drystone.sim.types import IntArray
 from drystone.tasks.rewards import StepOutcome
 
@@ -132,16 +132,16 @@ def put(structure: Structure, robot: int, placement: Placement, hold: bool) -> t
     ``event`` is ``placed``, ``out_of_bounds`` or ``collision`` (then ``structure`` is unchanged and
     ``hit`` the first element the block overlaps).  The robot holds the new block when ``hold``.
     """
-    cells = placement.cells
-    status = structure.check_cells(cells)
-    if status is PlacementStatus.OUT_OF_BOUNDS:
-        return "out_of_bounds", structure, None, -1
-    if status is PlacementStatus.COLLISION:
-        hit = sorted({structure.element_of_cell(int(x), int(y), int(r)) for x, y, r in cells.tolist()} - {-1})
+    try:
+        placed = structure.place(
+            placement.shape, placement.offset, held_by=robot if hold else None, friction=placement.friction
+        )
+    except PlacementError as exc:  # (place checks the bounds first, then the cells, as check_cells does)
+        if exc.status is PlacementStatus.OUT_OF_BOUNDS:
+            return "out_of_bounds", structure, None, -1
+        cells = placement.cells.tolist()
+        hit = sorted({structure.element_of_cell(int(x), int(y), int(r)) for x, y, r in cells} - {-1})
         return "collision", structure, None, hit[0] if hit else -1
-    placed = structure.place(
-        placement.shape, placement.offset, held_by=robot if hold else None, friction=placement.friction
-    )
     return "placed", placed.structure, placed, -1
 
 

@@ -4,20 +4,44 @@ Many structures share the prefix of their LP arrays: a planner extends one state
 :class:`Flat` is a view ``(buffer, length)``; appending writes in place when this view is the longest
 one on its buffer, and copies the prefix into a fresh buffer otherwise.  Written entries are never
 changed, so every view stays valid and reading is zero-copy (``view.array`` is ``buffer[:length]``).
+
+Every buffer carries a *lineage* token: views with the same token are prefixes of one sequence of
+rows (:attr:`Flat.store_id`).  A branch (appending to a view that is not the longest) starts a new
+lineage; growing past the capacity moves the rows into a larger buffer and keeps the lineage (the
+old buffer is then closed: appending to one of its views branches).
 """
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import numpy.typing as npt
 
+_TOKENS = itertools.count()
+_CLOSED = -1  # ``_Store.used`` of a buffer whose rows moved on: no view is its longest
+
 
 class _Store:
-    __slots__ = ("data", "used")
+    __slots__ = ("data", "token", "used")
 
-    def __init__(self, data: npt.NDArray[np.generic], used: int) -> None:
+    def __init__(self, data: npt.NDArray[np.generic], used: int, token: int | None = None) -> None:
         self.data = data
         self.used = used
+        self.token = next(_TOKENS) if token is None else token
+
+
+def _moved(store: _Store, n: int, end: int, branch: bool) -> _Store:
+    """A new buffer of capacity for ``end`` rows holding the first ``n`` rows of ``store``; the same
+    lineage (and ``store`` closed) unless ``branch``."""
+    data = store.data
+    cap = 2 * end if end > 8 else 16
+    new = np.empty((cap, *data.shape[1:]), dtype=data.dtype)
+    new[:n] = data[:n]
+    if branch:
+        return _Store(new, n)
+    store.used = _CLOSED
+    return _Store(new, n, store.token)
 
 
 class Flat:
@@ -41,8 +65,8 @@ class Flat:
 
     @property
     def store_id(self) -> int:
-        """Identity of the underlying buffer: equal ids mean one view is a prefix of the other."""
-        return id(self._store)
+        """The lineage: equal ids mean one view is a prefix of the other."""
+        return self._store.token
 
     def extend(self, rows: npt.ArrayLike) -> Flat:
         """A new view with ``rows`` appended; this view is unchanged."""
@@ -51,10 +75,7 @@ class Flat:
         store = self._store
         end = self.n + k
         if store.used != self.n or end > len(store.data):
-            cap = max(2 * end, 16)
-            data = np.empty((cap, *store.data.shape[1:]), dtype=store.data.dtype)
-            data[: self.n] = store.data[: self.n]
-            store = _Store(data, self.n)
+            store = _moved(store, self.n, end, store.used != self.n)
         store.data[self.n : end] = rows
         store.used = end
         return Flat(store, end)
@@ -65,12 +86,7 @@ class Flat:
         store = self._store
         n = self.n
         end = n + k
-        data = store.data
-        if store.used != n or end > len(data):
-            cap = 2 * end if end > 8 else 16
-            new = np.empty((cap, *data.shape[1:]), dtype=data.dtype)
-            new[:n] = data[:n]
-            store = _Store(new, n)
-            data = new
+        if store.used != n or end > len(store.data):
+            store = _moved(store, n, end, store.used != n)
         store.used = end
-        return Flat(store, end), data[n:end]
+        return Flat(store, end), store.data[n:end]

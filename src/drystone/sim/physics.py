@@ -835,18 +835,28 @@ _FALLBACK_OPTIONS: tuple[dict[str, object], ...] = (
 """Solver options tried, each on a fresh HiGHS instance, when a solve ends in an error status."""
 
 
+WARM_MIN_BLOCKS = 9
+"""Smallest model (in blocks) that :class:`StaticsSolver` loads incrementally.  Below it a load from
+scratch and a cold solve are faster than adding the new rows and columns, changing the robots'
+coefficients and solving warm (on this project's machine: 0.18 against 0.22 ms at 2–4 blocks, even
+at 8–10, 0.44 against 0.37 ms at 15 and 2.5 against 1.5 ms at 39 blocks)."""
+
+
 class StaticsSolver:
     """Solves structure LPs with HiGHS, warm-starting from the previous solve when it can.
 
     One solver keeps one HiGHS instance; it is not thread-safe (use one per thread).  The solver holds
-    no state that matters for correctness: any model can be solved at any time; a model that extends
-    the previously solved one (same lineage, more blocks) only costs the added rows and columns.
+    no state that matters for correctness: any model can be solved at any time; a model of at least
+    ``warm_min_blocks`` blocks that extends the previously solved one (same lineage, more blocks) only
+    costs the added rows and columns.
     """
 
-    def __init__(self, warm: bool = True) -> None:
+    def __init__(self, warm: bool = True, warm_min_blocks: int = WARM_MIN_BLOCKS) -> None:
         self.warm = warm
         """Warm-start from the last solved model when the new one extends it (False: every model is
         loaded from scratch, so the forces of a degenerate LP do not depend on what was solved before)."""
+        self.warm_min_blocks = warm_min_blocks
+        """Models with fewer blocks are always loaded from scratch (see :data:`WARM_MIN_BLOCKS`)."""
         self._h = _new_highs()
         self._model: StaticsModel | None = None
         self._lineage: tuple[int, ...] = ()
@@ -964,6 +974,7 @@ class StaticsSolver:
             self.warm
             and same_robots
             and old is not None
+            and model.n_blocks >= self.warm_min_blocks
             and old.n_blocks <= model.n_blocks
             and self._lineage == model.lineage()
         ):

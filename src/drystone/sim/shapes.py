@@ -15,7 +15,7 @@ sides coincide; ``k = 0`` puts the new block on top of the support.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cache, cached_property
+from functools import cache, cached_property, lru_cache
 
 import numpy as np
 
@@ -254,11 +254,18 @@ def relative_offset(
     Raises:
         IndexError: when a side id does not exist for that orientation.
     """
+    dx, dy = _relative_shift(support, support_side, new, new_side, k)
+    return int(support_offset[0]) + dx, int(support_offset[1]) + dy
+
+
+@lru_cache(maxsize=1 << 16)
+def _relative_shift(support: Shape, support_side: int, new: Shape, new_side: int, k: int) -> tuple[int, int]:
+    """:func:`relative_offset` for a support at offset ``(0, 0)`` (the lattice is translation
+    invariant: a support moved by ``(dx, dy)`` moves the new block by the same).  Cached per shapes,
+    side ids and orientation; a bad side id raises every time (exceptions are not cached)."""
     if not 0 <= k < lattice.N_ORIENTATIONS:
         raise IndexError(f"orientation k must be in 0..5, got {k}")
-    sup = support.side((k + 3) % 6, support_side).copy()
-    sup[0] += support_offset[0]
-    sup[1] += support_offset[1]
+    sup = support.side((k + 3) % 6, support_side)
     target = lattice.side_neighbour(sup)[0]
     mine = new.side(k, new_side)
     return int(target[0] - mine[0]), int(target[1] - mine[1])

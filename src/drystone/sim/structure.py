@@ -637,6 +637,18 @@ class Structure:
         g = _GUARD
         return self._occ[g : g + self.width, g : g + self.height].astype(np.int64)
 
+    def occupancy_view(self, extra: int = 0) -> Int32Array:
+        """``[W + extra, H + extra, 2]`` read-only int32 view of the occupancy (as :meth:`occupancy`,
+        no copy): the ``extra`` columns ``x >= W`` and rows ``y >= H`` beyond the grid read -1 (empty).
+
+        Raises:
+            ValueError: ``extra`` is not in 0..2.
+        """
+        if not 0 <= extra <= _GUARD:
+            raise ValueError(f"extra must be in 0..{_GUARD}, got {extra}")
+        g = _GUARD
+        return self._occ[g : g + self.width + extra, g : g + self.height + extra]
+
     def check_cells(self, cells: IntArray) -> PlacementStatus:
         """Whether ``cells`` ``[n, 3]`` fit: inside the grid and on empty cells (collision operator)."""
         c = lattice.as_cells(cells)
