@@ -450,3 +450,32 @@ def test_element_is_immutable_pickles_and_computes_its_cells() -> None:
     assert weakref.ref(e)() is e
     s = gap_layout(3).place(hexagon, (2, 0)).structure
     assert np.array_equal(s.blocks[0].cells, hexagon.cells + (2, 0, 0))
+
+
+def test_buffers_keep_their_lineage_when_they_grow_and_branch_after() -> None:
+    """A Flat outgrowing its capacity moves to a larger buffer of the same lineage; appending to a
+    view of the old buffer afterwards branches (a new lineage) and leaves the grown one intact."""
+    from drystone.sim._buffers import Flat
+
+    a = Flat.empty(np.int64, capacity=4).extend([1, 2, 3, 4])
+    b = a.extend([5])  # past the capacity: moved
+    assert b.store_id == a.store_id and b.array.tolist() == [1, 2, 3, 4, 5]
+    c = a.extend([9])  # a's old buffer is closed: a branch
+    assert c.store_id != a.store_id and c.array.tolist() == [1, 2, 3, 4, 9]
+    assert b.array.tolist() == [1, 2, 3, 4, 5] and a.array.tolist() == [1, 2, 3, 4]
+    d, rows = b.reserve(2)
+    rows[:] = [6, 7]
+    assert d.store_id == b.store_id and d.array.tolist() == [1, 2, 3, 4, 5, 6, 7]
+    e = b.extend([0])  # b is no longer the longest view: a branch
+    assert e.store_id != b.store_id and d.array.tolist() == [1, 2, 3, 4, 5, 6, 7]
+
+
+def test_occupancy_view_is_the_occupancy_with_empty_guard_cells() -> None:
+    s = random_structure(np.random.default_rng(5), 6, gap_layout(4), hold_prob=0)
+    assert np.array_equal(s.occupancy_view(), s.occupancy()) and s.occupancy_view().dtype == np.int32
+    v = s.occupancy_view(2)
+    assert v.shape == (s.width + 2, s.height + 2, 2) and not v.flags.writeable
+    assert np.array_equal(v[: s.width, : s.height], s.occupancy())
+    assert (v[s.width :] == -1).all() and (v[:, s.height :] == -1).all()
+    with pytest.raises(ValueError, match="extra must be in 0..2"):
+        s.occupancy_view(3)
