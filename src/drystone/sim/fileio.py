@@ -29,7 +29,7 @@ from typing import Any
 
 from drystone.sim.physics import MAX_ROBOTS, Physics, StaticsSolver, Status
 from drystone.sim.shapes import BLOCK_NAMES, Shape, ShapeError, catalogue, make_shape
-from drystone.sim.structure import Structure
+from drystone.sim.structure import PlacementError, Structure
 from drystone.sim.types import Cell
 
 FORMAT = "drystone.structure/1"
@@ -320,6 +320,11 @@ def build(spec: StructureSpec) -> Built:
     """Place the grounds and blocks of ``spec`` in order and apply the holds, in one pass
     (:meth:`Structure.build`; the same structure as placing the blocks one by one)."""
     w, h = spec.width, spec.height
+    base = _grounds(w, h, spec.physics, spec.grounds, spec.ground_friction)
+    try:  # a structure that builds has no block out of bounds and no two elements sharing a cell
+        return Built(base.place_all(spec.blocks), False, False)
+    except PlacementError:
+        pass
     out = any(not (0 <= x < w and 0 <= y < h) for b in spec.blocks for x, y, _ in b.cells)
     occupied: set[Cell] = {c for g in spec.grounds for c in g}
     collision = False
@@ -327,10 +332,8 @@ def build(spec: StructureSpec) -> Built:
         if not occupied.isdisjoint(b.cells):
             collision = True
         occupied.update(b.cells)
-    if out or collision:
-        return Built(None, collision, out)
-    base = _grounds(w, h, spec.physics, spec.grounds, spec.ground_friction)
-    return Built(base.place_all(spec.blocks), False, False)
+    assert out or collision  # (what place_all raised for)
+    return Built(None, collision, out)
 
 
 @lru_cache(maxsize=64)

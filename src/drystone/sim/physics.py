@@ -130,12 +130,11 @@ for _steps in _STEPS.values():
 
 
 def _new_flat(rows: npt.NDArray[np.generic]) -> Flat:
-    """A :class:`Flat` holding ``rows`` in a new buffer with room to grow (appending in place keeps
-    the lineage, so the next solve is warm)."""
+    """A :class:`Flat` of a new lineage whose buffer is ``rows`` itself (a fresh array the caller
+    gives up; appending moves the rows to a larger buffer of the same lineage, so the next solve is
+    still warm)."""
     n = len(rows)
-    data = np.empty((max(2 * n, 16), *rows.shape[1:]), dtype=rows.dtype)
-    data[:n] = rows
-    return Flat(_Store(data, n), n)
+    return Flat(_Store(rows, n), n)
 
 
 def _owner_rows(n_col: int) -> Int32Array:

@@ -221,6 +221,7 @@ class _Translated(NamedTuple):
     shift: FloatArray  # [2] (shift_x, shift_y)
     probe: IntArray  # [n + m + u] _ShapeTables.probe at the offset (flat occupancy indices)
     cells: IntArray  # [n] flat occupancy indices of the cells
+    lookup: IntArray  # [n + m + 6 v] _ShapeTables.lookup at the offset
     columns: FloatArray  # [m, 38] _ShapeTables.columns with the moments and contact points translated
     points: FloatArray  # [v, 2] cartesian boundary vertices
 
@@ -244,8 +245,10 @@ def _translated(tab: _ShapeTables, dx: int, dy: int, stride: int) -> _Translated
     columns = tab.columns.copy()
     columns[:, 0:18].reshape(-1, 6, 3)[..., 2] += sx * columns[:, 18:24] - sy * columns[:, 24:30]
     columns[:, 34:38].reshape(-1, 2, 2)[...] += shift
-    out = _Translated(sx, sy, shift, tab.probe + base, tab.cell_flat + base, columns, tab.vertex_xy + shift)
-    for arr in (shift, out.probe, out.cells, columns, out.points):
+    out = _Translated(
+        sx, sy, shift, tab.probe + base, tab.cell_flat + base, tab.lookup + base, columns, tab.vertex_xy + shift
+    )
+    for arr in (shift, out.probe, out.cells, out.lookup, columns, out.points):
         arr.setflags(write=False)
     if len(tab.at) >= _TRANSLATED_PER_SHAPE:
         tab.at.clear()
@@ -406,8 +409,7 @@ class _PendingRegions(NamedTuple):
     region: tuple[int, ...]
     region_points: tuple[_RegionPoints, ...]
     dstar: FloatArray
-    tables: tuple[_ShapeTables, ...]
-    shift: FloatArray
+    translated: tuple[_Translated, ...]
     supports: tuple[list[int], ...]
     touching: tuple[tuple[int, ...], ...]
 
@@ -695,11 +697,11 @@ class Structure:
             region = list(p.region)
             points = list(p.region_points)
             dstar = p.dstar
-            for i, tab in enumerate(p.tables):
+            for i, at in enumerate(p.translated):
                 r = _region_of(region, p.supports[i], p.touching[i])
                 region.append(r)
                 if r >= 0:
-                    pts = tab.vertex_xy + p.shift[i]
+                    pts = at.points
                     dstar, _ = _dstar_after(dstar, r, pts, points)
                     points[r] = points[r].with_points(pts)
             self._region, self._region_points, self._dstar = tuple(region), tuple(points), dstar
@@ -891,6 +893,9 @@ class Structure:
                 fits = False
             offsets.append((dx, dy))
             tabs.append(tab)
+        if not fits:  # the first placement that fails raises, exactly as block by block
+            return self._place_each(items)
+        ats = [_translated(t, dx, dy, stride) for t, (dx, dy) in zip(tabs, offsets)]
         n_new = len(items)
         ng = self.n_grounds
         e0 = len(self.elements)
@@ -898,8 +903,7 @@ class Structure:
         n_side = [len(t.across_flat) for t in tabs]
         n_vert = [len(t.vertex_flat) for t in tabs]
         lens = [a + b + c for a, b, c in zip(n_cell, n_side, n_vert)]
-        bases = [(dx + _GUARD) * stride + (dy + _GUARD) * 2 for dx, dy in offsets]
-        index = np.concatenate([t.lookup for t in tabs]) + np.repeat(bases, lens)
+        index = np.concatenate([at.lookup for at in ats])
         kind = np.concatenate([t.lookup_kind for t in tabs])
         owner_eid = np.repeat(np.arange(e0, e0 + n_new), lens)
         is_cell = kind == 0
@@ -907,16 +911,11 @@ class Structure:
         cell_eid = owner_eid[is_cell]
         occ = self._occ.copy()
         flat = occ.reshape(-1)
-        if fits and (flat[cell_idx] != _EMPTY).any():
-            fits = False
-        if fits:
-            flat[cell_idx] = cell_eid
-            fits = bool((flat[cell_idx] == cell_eid).all())  # no two new blocks share a cell
-        if not fits:  # the first placement that fails raises, exactly as block by block
-            s = self
-            for it in items:
-                s = s.place(it.shape, it.offset, held_by=it.held_by, friction=it.friction).structure
-            return s  # pragma: no cover - the loop above raises
+        if (flat[cell_idx] != _EMPTY).any():
+            return self._place_each(items)
+        flat[cell_idx] = cell_eid
+        if not (flat[cell_idx] == cell_eid).all():  # two new blocks share a cell
+            return self._place_each(items)
         # interfaces: outer sides facing an older element; vertex touches of older elements
         found = flat[index].astype(np.int64)
         older = (found >= 0) & (found < owner_eid)
@@ -925,8 +924,7 @@ class Structure:
         sup_elem = found[sel]
         q = np.bincount(side_owner, minlength=n_new)
         # geometry of every interface: its shape's precomputed columns, translated
-        shifts = [(dx + 0.5 * dy, lattice.SQRT3_2 * dy) for dx, dy in offsets]
-        shift = np.array(shifts, dtype=np.float64).reshape(n_new, 2)
+        shifts = [(at.shift_x, at.shift_y) for at in ats]
         # row of each interface in the blocks' stacked side tables: its position in `index`, minus
         # where its block starts there and the block's cells, plus where the block's sides start
         adj_list, side_at, index_at = [], 0, 0
@@ -935,32 +933,21 @@ class Structure:
             side_at += ns
             index_at += ln
         adj = np.array(adj_list, dtype=np.int64)
-        geo = np.concatenate([t.columns for t in tabs])[sel + adj[side_owner]]  # [Q, 38]
-        own = geo[:, 0:18].reshape(-1, 6, 3)
-        sq = shift[side_owner]
-        own[..., 2] += sq[:, 0, None] * geo[:, 18:24] - sq[:, 1, None] * geo[:, 24:30]
+        geo = np.concatenate([at.columns for at in ats])[sel + adj[side_owner]]  # [Q, 38]
+        own = geo[:, 0:18]
         frames = geo[:, 30:38]
-        frames[:, 4:6] += sq
-        frames[:, 6:8] += sq
         phys = self.physics
         mass = np.array([phys.density * it.shape.n_cells for it in items], dtype=np.float64)
         mu = np.array([phys.friction if it.friction is None else it.friction for it in items], dtype=np.float64)
         centroid = np.array(
-            [(float(t.centroid[0]) + sx, float(t.centroid[1]) + sy) for t, (sx, sy) in zip(tabs, shifts)]
+            [(t.centroid_xy[0] + sx, t.centroid_xy[1] + sy) for t, (sx, sy) in zip(tabs, shifts)]
         ).reshape(n_new, 2)
         sup_block = np.where(sup_elem >= ng, sup_elem - ng, -1)
         model = self.model.add_blocks_columns(
             mass, centroid, mu, q, own.reshape(-1, 3), frames[:, 0:2], frames[:, 2:4],
             frames[:, 4:8].reshape(-1, 2, 2), sup_elem, sup_block,
         )
-        # elements: all cells in one array, each block's a read-only view
-        cells = np.concatenate([it.shape.cells for it in items])
-        cells[:, :2] += np.repeat(np.array(offsets, dtype=np.int64).reshape(n_new, 2), n_cell, axis=0)
-        cells.setflags(write=False)
-        ends = np.cumsum(n_cell).tolist()
-        elements = list(self.elements)
-        for i, it in enumerate(items):
-            elements.append(Element(it.shape, offsets[i], cells[ends[i] - n_cell[i] : ends[i]], it.friction))
+        elements = [*self.elements, *[Element(it.shape, o, None, it.friction) for it, o in zip(items, offsets)]]
         # touches, components, contacts and holds, block by block (they depend on the order)
         vmask = older & (kind == 2)
         v_owner = (owner_eid[vmask] - e0).tolist()
@@ -994,7 +981,15 @@ class Structure:
         s._component = tuple(comp)
         s._contacts = tuple(contacts)
         s.holds = tuple(holds)
-        s._pending = _PendingRegions(region, region_points, dstar, tuple(tabs), shift, tuple(supports), tuple(touchings))
+        s._pending = _PendingRegions(region, region_points, dstar, tuple(ats), tuple(supports), tuple(touchings))
+        return s
+
+    def _place_each(self, items: Sequence[BlockLike]) -> Structure:
+        """:meth:`place` of every block in order (for :meth:`place_all` on blocks that do not fit:
+        the first one that fails raises as block by block)."""
+        s = self
+        for it in items:
+            s = s.place(it.shape, it.offset, held_by=it.held_by, friction=it.friction).structure
         return s
 
     def preview(self, shape: Shape, offset: tuple[int, int]) -> Preview:
