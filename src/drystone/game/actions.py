@@ -220,11 +220,16 @@ class ActionSet:
         # the per-element cache holds weak references (not picklable); it refills itself
         state = dict(self.__dict__)
         state.pop("_candidates", None)
+        state.pop("_placed_candidates", None)
         return state
 
     @cached_property
     def _candidates(self) -> weakref.WeakKeyDictionary[Element, tuple[tuple[int, int], IntArray, IntArray]]:
         return weakref.WeakKeyDictionary()
+
+    @cached_property
+    def _placed_candidates(self) -> dict[tuple[int, int, int, int, int], tuple[IntArray, IntArray]]:
+        return {}
 
     def _element_candidates(self, structure: Structure, element: int, in_grid: bool) -> tuple[IntArray, IntArray]:
         """Element ``element`` as a support: the ``[C]`` sorted local indices (within the inner five
@@ -237,14 +242,25 @@ class ActionSet:
         grid = (structure.width, structure.height)
         hit = self._candidates.get(e)
         if hit is None or hit[0] != grid:
-            t = _support_table(self, self.support_type(structure, element), structure.height)
+            # the candidates depend on the support type and its offset only: kept per offset too, so
+            # a new element at a position seen before (every episode's first blocks) costs a lookup
+            u = self.support_type(structure, element)
             dx, dy = e.offset
             w, h = grid
-            inside = (t.x_min + dx >= 0) & (t.x_max + dx < w) & (t.y_min + dy >= 0) & (t.y_max + dy < h)
-            local, flat = t.local[inside], t.flat[inside] + 2 * (dx * h + dy)
-            local.setflags(write=False)
-            flat.setflags(write=False)
-            hit = (grid, local, flat)
+            key = (u, dx, dy, w, h)
+            placed = self._placed_candidates
+            got = placed.get(key)
+            if got is None:
+                t = _support_table(self, u, h)
+                inside = (t.x_min + dx >= 0) & (t.x_max + dx < w) & (t.y_min + dy >= 0) & (t.y_max + dy < h)
+                local, flat = t.local[inside], t.flat[inside] + 2 * (dx * h + dy)
+                local.setflags(write=False)
+                flat.setflags(write=False)
+                got = (local, flat)
+                if len(placed) >= _PLACED_CANDIDATES:
+                    placed.clear()
+                placed[key] = got
+            hit = (grid, *got)
             self._candidates[e] = hit
         return hit[1], hit[2]
 
@@ -284,6 +300,11 @@ class ActionSet:
             parts.append(self.slot(structure, d.support))
         parts += [d.support_type, d.shape, d.support_side, d.new_side, d.k]
         return int(np.ravel_multi_index(tuple(parts), self.dims))
+
+
+_PLACED_CANDIDATES = 1 << 15
+"""Most (support type, offset, grid) entries :meth:`ActionSet._element_candidates` keeps (then it
+starts again)."""
 
 
 def _local_table(aset: ActionSet, u: int) -> tuple[IntArray, IntArray, IntArray]:
