@@ -22,7 +22,6 @@ the last support type, facts §11.8; fixed here).
 from __future__ import annotations
 
 import dataclasses
-import weakref
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Literal
@@ -31,7 +30,7 @@ import numpy as np
 
 from drystone.sim.actions import combined_table
 from drystone.sim.shapes import Shape
-from drystone.sim.structure import Element, Structure
+from drystone.sim.structure import Structure
 from drystone.sim.types import IntArray
 
 Mode = Literal["last", "any"]
@@ -168,7 +167,7 @@ class ActionSet:
         non-zeros of :meth:`mask`; facts §2.6).  Read-only.
 
         Costs what the legal set costs: each support element's candidates (and, with collision
-        removal, the cells they cover) are computed once per element and kept while the element lives;
+        removal, the cells they cover) are computed once per support type, offset and grid and kept;
         a call gathers them and checks every candidate's cells in one occupancy lookup.
         """
         idx_parts: list[IntArray] = []
@@ -217,15 +216,10 @@ class ActionSet:
         return 0 if self.per_robot else robot * inner
 
     def __getstate__(self) -> dict[str, object]:
-        # the per-element cache holds weak references (not picklable); it refills itself
+        # the candidate cache refills itself
         state = dict(self.__dict__)
-        state.pop("_candidates", None)
         state.pop("_placed_candidates", None)
         return state
-
-    @cached_property
-    def _candidates(self) -> weakref.WeakKeyDictionary[Element, tuple[tuple[int, int], IntArray, IntArray]]:
-        return weakref.WeakKeyDictionary()
 
     @cached_property
     def _placed_candidates(self) -> dict[tuple[int, int, int, int, int], tuple[IntArray, IntArray]]:
@@ -235,34 +229,30 @@ class ActionSet:
         """Element ``element`` as a support: the ``[C]`` sorted local indices (within the inner five
         dimensions) of its candidate placements and, for each, the ``[C, w]`` flat indices into
         ``structure.occupancy()`` of the cells it covers.  With ``in_grid`` only the candidates that
-        lie inside the grid (a static property of the element: the collision operator's bounds test)."""
-        e = structure.elements[element]
+        lie inside the grid (a static property of the element: the collision operator's bounds test).
+
+        They depend on the element's support type and offset only: computed once per (type, offset,
+        grid) and kept, so every element at a position seen before costs a lookup."""
+        u = self.support_type(structure, element)
+        h = structure.height
         if not in_grid:
-            return _support_table(self, self.support_type(structure, element), structure.height).local, _NO_CELLS
-        grid = (structure.width, structure.height)
-        hit = self._candidates.get(e)
-        if hit is None or hit[0] != grid:
-            # the candidates depend on the support type and its offset only: kept per offset too, so
-            # a new element at a position seen before (every episode's first blocks) costs a lookup
-            u = self.support_type(structure, element)
-            dx, dy = e.offset
-            w, h = grid
-            key = (u, dx, dy, w, h)
-            placed = self._placed_candidates
-            got = placed.get(key)
-            if got is None:
-                t = _support_table(self, u, h)
-                inside = (t.x_min + dx >= 0) & (t.x_max + dx < w) & (t.y_min + dy >= 0) & (t.y_max + dy < h)
-                local, flat = t.local[inside], t.flat[inside] + 2 * (dx * h + dy)
-                local.setflags(write=False)
-                flat.setflags(write=False)
-                got = (local, flat)
-                if len(placed) >= _PLACED_CANDIDATES:
-                    placed.clear()
-                placed[key] = got
-            hit = (grid, *got)
-            self._candidates[e] = hit
-        return hit[1], hit[2]
+            return _support_table(self, u, h).local, _NO_CELLS
+        dx, dy = structure.elements[element].offset
+        w = structure.width
+        key = (u, dx, dy, w, h)
+        placed = self._placed_candidates
+        got = placed.get(key)
+        if got is None:
+            t = _support_table(self, u, h)
+            inside = (t.x_min + dx >= 0) & (t.x_max + dx < w) & (t.y_min + dy >= 0) & (t.y_max + dy < h)
+            local, flat = t.local[inside], t.flat[inside] + 2 * (dx * h + dy)
+            local.setflags(write=False)
+            flat.setflags(write=False)
+            got = (local, flat)
+            if len(placed) >= _PLACED_CANDIDATES:
+                placed.clear()
+            placed[key] = got
+        return got
 
     def decode(self, structure: Structure, action: int, start_ground: int, robot: int | None = None) -> Decoded:
         """The meaning of flat index ``action`` in ``structure`` (no validity check).

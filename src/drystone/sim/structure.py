@@ -360,12 +360,9 @@ class _Analysis(NamedTuple):
 
     element: Element
     tables: _ShapeTables
-    at: _Translated  # the tables at the placement's offset
+    at: _Translated  # the tables at the placement's offset (its shift, boundary vertices, ...)
     contact: list[int]  # [q] indices of the outer sides that face an element (the interfaces)
     supports: list[int]  # [q] element id across each interface
-    shift_x: float  # cartesian translation of the anchor
-    shift_y: float
-    points: FloatArray  # [v, 2] cartesian boundary vertices of the placed block
     n_sides: IntArray
     closer: bool
     region: int
@@ -826,7 +823,7 @@ class Structure:
         sup = an.supports
         mu = self.physics.friction if friction is None else friction
         mass = self.physics.density * shape.n_cells
-        sx, sy = an.shift_x, an.shift_y
+        sx, sy = an.at.shift_x, an.at.shift_y
         geo = an.at.columns[contact]  # [q, 38] (translated: a moment p × d gained shift × d)
         own = geo[:, 0:18].reshape(-1, 6, 3)
         frames = geo[:, 30:38]
@@ -853,7 +850,7 @@ class Structure:
         if region >= 0:
             s._dstar = an.dstar
             rp = list(self._region_points)
-            rp[region] = rp[region].with_points(an.points)
+            rp[region] = rp[region].with_points(an.at.points)
             s._region_points = tuple(rp)
         if held_by is not None:
             holds = list(self.holds)
@@ -1005,7 +1002,7 @@ class Structure:
         # kept for a place() of the same block on this structure (a planner previews, then builds the
         # best candidates); the analysis depends only on this structure, which never changes
         self._memo[(id(shape), int(offset[0]), int(offset[1]))] = (shape, an)
-        centroid = an.tables.centroid + np.array([an.shift_x, an.shift_y])
+        centroid = an.tables.centroid + an.at.shift
         return Preview(an.n_sides, an.closer, an.region, an.touching, an.dstar, an.connected, centroid)
 
     def _analyse(self, shape: Shape, offset: tuple[int, int], friction: float | None) -> _Analysis:
@@ -1022,7 +1019,6 @@ class Structure:
         if found[:n_cells].count(_EMPTY) != n_cells:
             raise PlacementError(PlacementStatus.COLLISION, "the block is collision")
         element = Element(shape, (dx, dy), None, friction)
-        sx, sy = at.shift_x, at.shift_y
         touched = found[n_cells : n_cells + n_sides_all]
         contact = [i for i, e in enumerate(touched) if e >= 0]
         sup_elem = [touched[i] for i in contact]
@@ -1044,13 +1040,10 @@ class Structure:
         # regions and d*
         regions, region_points, dstar = self._regions()
         region = _region_of(regions, sup_elem, touching)
-        pts = at.points
         closer = False
         if region >= 0:
-            dstar, closer = _dstar_after(dstar, region, pts, region_points)
-        return _Analysis(
-            element, tab, at, contact, sup_elem, sx, sy, pts, n_sides, closer, region, touching, dstar, connected
-        )
+            dstar, closer = _dstar_after(dstar, region, at.points, region_points)
+        return _Analysis(element, tab, at, contact, sup_elem, n_sides, closer, region, touching, dstar, connected)
 
     def relative_offset(self, support: int, support_side: int, shape: Shape, new_side: int, k: int) -> tuple[int, int]:
         """Offset placing ``shape``'s side ``new_side`` (orientation ``k``) against side
