@@ -193,6 +193,39 @@ def test_several_files_human_output_with_a_malformed_one(capsys, tmp_path) -> No
     assert out == f"{good}: stable, connected\n"
 
 
+def test_files_with_the_same_text_are_solved_once_and_each_gets_its_verdict(capsys, tmp_path, monkeypatch) -> None:
+    """Same text, same verdict: ``check`` parses, builds and solves a repeated text once; every file
+    still gets its own line (with its own name), and a file with other text is checked on its own."""
+    import drystone.sim.fileio as fileio
+
+    calls: list[int] = []
+    real = fileio.verdict
+
+    def counting(spec, *a, **k):
+        calls.append(len(spec.blocks))
+        return real(spec, *a, **k)
+
+    monkeypatch.setattr(fileio, "verdict", counting)
+    text = (EXAMPLES / "cantilever-released.json").read_text()
+    a, b = write(tmp_path, text, "a.json"), write(tmp_path, text, "b.json")
+    other = str(EXAMPLES / "arch-hexagons-gap2.json")
+    code, out, err = run(capsys, a, other, b, a, "--json")
+    assert code == 0 and err == ""
+    lines = [json.loads(line) for line in out.splitlines()]
+    assert [v["file"] for v in lines] == [a, other, b, a]
+    assert len(calls) == 2  # one verdict per distinct text
+    alone = json.loads(run(capsys, b, "--json")[1])
+    for v in (lines[0], lines[2], lines[3]):
+        assert {k: v[k] for k in VERDICT_KEYS} == alone
+    assert lines[0]["stable"] is False and lines[0]["failure_points"]
+    assert lines[1]["stable"] is True
+    # the human-readable output repeats the verdict too
+    code, out, _ = run(capsys, a, b)
+    first, second = out.split(f"{b}:")
+    assert first.startswith(f"{a}: UNSTABLE") and "failure:" in first
+    assert first[len(a) + 1 :] == second  # the same lines under each name
+
+
 # --------------------------------------------------------------------------- malformed input
 
 

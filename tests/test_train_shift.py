@@ -132,3 +132,34 @@ def test_the_tip_centred_grid_sees_a_shifted_state_as_the_same_state():
         assert both.sum() > 0.7 * (a[-1] > 0).sum()
         assert np.array_equal(a[:-1][:, both], b[:-1][:, both])
         assert not np.array_equal(a[-1], b[-1])  # only the grid's edges moved
+
+
+def test_the_local_grid_is_the_middle_of_the_tip_centred_window():
+    """``oi-local`` (half width k = 8) equals the ``2k + 1`` middle columns of the ``oi-tip`` window at
+    every state of random episodes, hides a far ground more than k columns from the last block, and
+    rejects a half width below 1."""
+    from drystone.encoders.grid import LOCAL_HALF_WIDTH, OrderIndependentGrid, TipCentredGrid, grid_encoder
+
+    k = LOCAL_HALF_WIDTH
+    env = de.AssemblyEnv(de.make_config("exp5.3").with_(encoder="oi-tip"))
+    local = grid_encoder("oi-local", 30, 2, 2)
+    w, h = env.config.layout.width, env.config.layout.height
+    assert local.shape(w, h) == (15, 2 * k + 1, h + 1)
+    assert de.AssemblyEnv(de.make_config("exp5.3").with_(encoder="oi-local")).observation_space[
+        "observation"].shape == (15, 2 * k + 1, h + 1)
+    rng = np.random.default_rng(3)
+    env.reset(seed=3)
+    for _ in range(150):
+        assert np.array_equal(env.encoder(env.state)[:, w - k : w + k + 1], local(env.state))
+        _, _, term, trunc, _ = env.step(int(rng.choice(env.unwrapped.legal_actions())))
+        if term or trunc:
+            env.reset()
+    # the empty task of gap 12: the far ground (cells x <= 16) is 13 columns from the start ground (x = 29)
+    env.reset(seed=0, options={"task": make_gap(env.config.layout, 12)})
+    seen = local(env.state)
+    assert (seen[8:10] == 1).any()  # "is ground" channels: the start ground is in view ...
+    assert not (seen[8:10, : k - 1] == 1).any()  # ... and no ground to the left of it
+    near = local.__class__(local.base, 20)(env.state)
+    assert (near[8:10, : 20 - 1] == 1).any()  # a wider window shows the far ground
+    with pytest.raises(ValueError, match="half_width"):
+        TipCentredGrid(OrderIndependentGrid(), 0)

@@ -61,6 +61,9 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "train_shift=7"), "gaps1-12-shift7"),
     # generalisation with the grid re-centred on the last block (what the policy's actions are relative to)
     ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-tip"), "gaps1-12-tip"),
+    # ... and cut to the 8 columns on each side of the last block ("oi-local"): a far ground farther
+    # away is out of view, so a wide gap's first blocks look like those of the widest trained gaps
+    ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-local"), "gaps1-12-local"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 

@@ -108,6 +108,10 @@ def _human(name: str, v: dict[str, Any], out: TextIO, n_blocks: int) -> None:
         out.write(f"  failure: block {f['block']} {f['kind']} at ({x:.3f}, {y:.3f}), {f['amount']:.3f}\n")
 
 
+_SEEN_MAX = 4096
+"""Most distinct file texts whose verdicts one ``drystone check`` keeps for files with the same text."""
+
+
 def cmd_check(args: argparse.Namespace) -> int:
     """``drystone check FILE...``: print each file's verdict; returns the exit status (0; 1 the solver
     failed; 2 a file is malformed)."""
@@ -115,11 +119,17 @@ def cmd_check(args: argparse.Namespace) -> int:
 
     several = len(args.files) > 1
     status = 0
+    fp = not getattr(args, "no_failure_points", False)
+    # A verdict is a function of the file's text: files with the same text (episode logs repeat
+    # states) are parsed, built and solved once.
+    seen: dict[str, tuple[dict[str, Any], int]] = {}
     for name in args.files:
         shown = "<stdin>" if name == "-" else name
         try:
             text = read_text(name)
-            spec = loads_structure(text)
+            hit = seen.get(text)
+            if hit is None:
+                spec = loads_structure(text)
         except (OSError, UnicodeDecodeError, StructureFileError) as exc:
             msg = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
             status = 2
@@ -128,7 +138,12 @@ def cmd_check(args: argparse.Namespace) -> int:
             else:
                 print(f"drystone check: {shown}: {msg}", file=sys.stderr)
             continue
-        v = verdict(spec, failure_points=not getattr(args, "no_failure_points", False))
+        if hit is None:
+            hit = (verdict(spec, failure_points=fp), len(spec.blocks))
+            if len(seen) >= _SEEN_MAX:
+                del seen[next(iter(seen))]
+            seen[text] = hit
+        v, n_blocks = hit
         if "error" in v:
             status = max(status, 1)
         if args.json:
@@ -136,7 +151,7 @@ def cmd_check(args: argparse.Namespace) -> int:
                 v = {"file": shown, **v}
             print(json.dumps(v))
         else:
-            _human(shown, v, sys.stdout, n_blocks=len(spec.blocks))
+            _human(shown, v, sys.stdout, n_blocks=n_blocks)
     return status
 
 

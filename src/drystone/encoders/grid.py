@@ -181,9 +181,19 @@ class TipCentredGrid:
     translated state is the same array up to that channel: a network sees the world from the block it
     builds on, which is what a last-block policy's actions are relative to.  Vertical positions stay
     absolute (the grounds are at ``y = 0``, gravity points down).
+
+    With ``half_width = k`` the window keeps only the ``2k + 1`` columns ``W − k .. W + k`` (the cells
+    at most ``k`` columns from ``x_tip``; "oi-local": k = 8): ``[C+1, 2k+1, H+1]``.  A far ground more
+    than ``k`` columns away is then out of view, so the first blocks of a wide gap look like those of
+    any other gap whose far ground is out of view (a policy sees what is near the block it builds on).
     """
 
     base: OrderIndependentGrid | OrderDependentGrid
+    half_width: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.half_width is not None and self.half_width < 1:
+            raise ValueError(f"half_width must be >= 1 (or None for the whole window), got {self.half_width}")
 
     @property
     def obstacles(self) -> bool:
@@ -195,18 +205,32 @@ class TipCentredGrid:
         return self.base.channels() + 1
 
     def shape(self, width: int, height: int) -> tuple[int, int, int]:
-        """Output shape ``(C + 1, 2W + 1, H + 1)``."""
-        return (self.channels(), 2 * width + 1, height + 1)
+        """Output shape ``(C + 1, 2W + 1, H + 1)`` (``(C + 1, 2k + 1, H + 1)`` with ``half_width = k``)."""
+        cols = 2 * width + 1 if self.half_width is None else 2 * self.half_width + 1
+        return (self.channels(), cols, height + 1)
 
     def __call__(self, state: BuildState) -> np.ndarray:
         """Encode ``state`` (a :class:`~drystone.game.state.BuildState`: it needs ``last_element``)."""
         s = state.structure
         w, h = s.width, s.height
         tip = int(s.elements[state.last_element].cells[:, 0].min())  # type: ignore[attr-defined]
+        k = self.half_width
+        if k is None:
+            out = np.zeros(self.shape(w, h), dtype=np.float32)
+            x0 = w - tip
+            out[:-1, x0 : x0 + w + 1] = self.base(state)
+            out[-1, x0 : x0 + w, :h] = 1.0
+            return out
+        # window column j shows grid column tip - k + j (the base's guard column w included)
         out = np.zeros(self.shape(w, h), dtype=np.float32)
-        x0 = w - tip
-        out[:-1, x0 : x0 + w + 1] = self.base(state)
-        out[-1, x0 : x0 + w, :h] = 1.0
+        lo, hi = max(tip - k, 0), min(tip + k, w)  # grid columns in view (guard column w included)
+        if lo <= hi:
+            base = self.base(state)
+            j0 = lo - (tip - k)
+            out[:-1, j0 : j0 + hi - lo + 1] = base[:, lo : hi + 1]
+            inside_hi = min(hi, w - 1)
+            if inside_hi >= lo:
+                out[-1, j0 : j0 + inside_hi - lo + 1, :h] = 1.0
         return out
 
 
@@ -242,9 +266,18 @@ def _od_tip(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> 
     return TipCentredGrid(_od(max_blocks, n_robots, n_regions, obstacles))
 
 
+LOCAL_HALF_WIDTH = 8
+"""Columns on each side of the last block that the ``"oi-local"`` encoder shows."""
+
+
+def _oi_local(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> TipCentredGrid:
+    return TipCentredGrid(_oi(max_blocks, n_robots, n_regions, obstacles), LOCAL_HALF_WIDTH)
+
+
 register_encoder("od", _od, replace=True)
 register_encoder("oi", _oi, replace=True)
 register_encoder("oi-tip", _oi_tip, replace=True)
 register_encoder("od-tip", _od_tip, replace=True)
+register_encoder("oi-local", _oi_local, replace=True)
 
 __all__ = ["EncoderInput", "OrderDependentGrid", "OrderIndependentGrid", "TipCentredGrid", "grid_encoder"]

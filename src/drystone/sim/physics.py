@@ -619,12 +619,6 @@ class StaticsModel:
         n = len(start)
         nnz = len(index)
         n_free = ROBOT_COLS * self.n_blocks
-        free_rows, free_vals, free_cols = [], [], []
-        for b in range(self.n_blocks):
-            rows, vals, cols = self.robot_entries(b)
-            free_rows.append(rows)
-            free_vals.append(vals)
-            free_cols.append(cols + ROBOT_COLS * b)
         counts = np.diff(np.append(start, nnz))
         owner = np.repeat(np.arange(n), counts)
         rows_lo = self.row_lower
@@ -634,12 +628,16 @@ class StaticsModel:
         g_owner = owner[is_eq]
         g_counts = np.bincount(g_owner, minlength=n)
         g_start = nnz + np.concatenate([[0], np.cumsum(g_counts)[:-1]])
-        f_cols = np.concatenate(free_cols)
-        order = np.argsort(f_cols, kind="stable")
-        f_index = np.concatenate(free_rows)[order]
-        f_value = np.concatenate(free_vals)[order]
-        f_counts = np.bincount(f_cols, minlength=n_free)
-        f_start = nnz + len(g_index) + np.concatenate([[0], np.cumsum(f_counts)[:-1]])
+        # the blocks' "unsupported" columns: a robot's 10 entries at every block's centroid, block
+        # after block (so already in column order)
+        blocks = self._blocks.array
+        first, cx, cy = blocks[:, 0:1], blocks[:, 2:3], blocks[:, 3:4]
+        one = np.ones_like(cx)
+        f_index = (first.astype(np.int64) + _ROBOT_ROW_OFFSET).reshape(-1)
+        f_value = np.hstack([one, -cy, -one, cy, one, cx, -one, -cx, one, -one]).reshape(-1)
+        f_start = (nnz + len(g_index)) + (
+            _ROBOT_ENTRIES * np.arange(self.n_blocks)[:, None] + _ROBOT_COLUMN_START
+        ).reshape(-1)
         all_start = np.concatenate([start, g_start, f_start]).astype(np.int32)
         all_index = np.concatenate([index, g_index, f_index]).astype(np.int32)
         all_value = np.concatenate([value, g_value, f_value])
