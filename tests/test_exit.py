@@ -126,9 +126,26 @@ def test_bad_values_are_one_line_errors() -> None:
     for item, word in [("exit_label_budget=0", "exit_label_budget"), ("exit_label_algo=nope", "exit_label_algo"),
                        ("demos=bc", "demos=none"),
                        ("exit_rollouts=0", "exit_rollouts"), ("seed=-1", "seed"), ("lr=nan", "lr"),
-                       ("lr=inf", "lr")]:
+                       ("lr=inf", "lr"), ("exit_explore=1.5", "exit_explore"), ("exit_explore=nan", "exit_explore")]:
         with pytest.raises(ConfigError, match=word):
             base.with_overrides([item])
+
+
+def test_exploration_replaces_the_apprentices_action_with_a_uniform_legal_one(tmp_path) -> None:
+    """``exit_explore = ε``: the rollout's action is with probability ε a uniform draw among the legal
+    positions; with ε = 0 it is the apprentice's and the episode generator is not touched."""
+    mask = np.zeros(40, dtype=np.int8)
+    mask[[3, 7, 11, 20, 33]] = 1
+    for eps, expect in ((0.0, 0.0), (0.5, 0.5 * 4 / 5), (1.0, 4 / 5)):
+        cfg = get_preset("quick-exit").with_overrides([f"exit_explore={eps}", "threads=1"])
+        tr = make_trainer(cfg, tmp_path / f"e{eps}", tensorboard=False)
+        before = tr.rng.bit_generator.state
+        qs = [tr._explore(0, {"action_mask": mask}) for _ in range(4000)]
+        tr.close()
+        assert set(qs) <= set(range(5))
+        assert abs(np.mean(np.array(qs) != 0) - expect) < 0.03, eps
+        if eps == 0.0:
+            assert tr.rng.bit_generator.state == before
 
 
 @pytest.mark.parametrize("training", ["central", "decentral"])

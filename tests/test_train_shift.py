@@ -163,3 +163,44 @@ def test_the_local_grid_is_the_middle_of_the_tip_centred_window():
     assert (near[8:10, : 20 - 1] == 1).any()  # a wider window shows the far ground
     with pytest.raises(ValueError, match="half_width"):
         TipCentredGrid(OrderIndependentGrid(), 0)
+
+
+def test_the_horizon_grid_hides_only_what_lies_beyond_its_reach_ahead():
+    """``oi-horizon`` is the ``oi-tip`` window with the columns more than 8 ahead of the last block (on
+    the far ground's side) zeroed, and equal to it elsewhere, at every state of random episodes."""
+    from drystone.encoders.grid import LOCAL_HALF_WIDTH, OrderIndependentGrid, TipCentredGrid, _far_side, grid_encoder
+
+    a = LOCAL_HALF_WIDTH
+    env = de.AssemblyEnv(de.make_config("exp5.3").with_(encoder="oi-tip"))
+    horizon = grid_encoder("oi-horizon", 30, 2, 2)
+    w = env.config.layout.width
+    rng = np.random.default_rng(5)
+    env.reset(seed=5)
+    for _ in range(150):
+        full, seen = env.encoder(env.state), horizon(env.state)
+        assert _far_side(env.state) == -1  # exp 5.3 builds from the right-hand ground to the left
+        assert np.array_equal(seen[:, w - a :], full[:, w - a :])
+        assert not seen[:, : w - a].any()
+        _, _, term, trunc, _ = env.step(int(rng.choice(env.unwrapped.legal_actions())))
+        if term or trunc:
+            env.reset()
+    # the empty task of gap 12: the start ground in view, the far ground (13 columns ahead) not
+    env.reset(seed=0, options={"task": make_gap(env.config.layout, 12)})
+    seen = horizon(env.state)
+    assert (seen[8:10] == 1).any() and not (seen[8:10, : w - a] == 1).any()
+    assert (env.encoder(env.state)[8:10, : w - a] == 1).any()
+    with pytest.raises(ValueError, match="not both"):
+        TipCentredGrid(OrderIndependentGrid(), 4, 4)
+    with pytest.raises(ValueError, match="ahead"):
+        TipCentredGrid(OrderIndependentGrid(), ahead=0)
+
+
+def test_the_far_side_follows_the_grounds():
+    """``_far_side`` is +1 when the other ground lies to the right of the start ground."""
+    from drystone.encoders.grid import _far_side
+    from drystone.game.state import BuildState
+
+    task = make_gap(de.make_config("exp5.3").layout, 6)
+    assert _far_side(BuildState(task.structure, task, 0, 0)) == -1
+    flipped = type(task)(task.structure, 1 - task.start_ground, task.gap, None)
+    assert _far_side(BuildState(task.structure, flipped, 0, 0)) == 1

@@ -64,6 +64,12 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     # ... and cut to the 8 columns on each side of the last block ("oi-local"): a far ground farther
     # away is out of view, so a wide gap's first blocks look like those of the widest trained gaps
     ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-local"), "gaps1-12-local"),
+    # ... with a fifth of the rollouts' actions drawn uniformly (the planner labels the states they lead to)
+    ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-local", "exit_explore=0.2"),
+     "gaps1-12-local-explore"),
+    # ... or the whole window with only 8 columns shown ahead of the last block ("oi-horizon"): the
+    # structure behind stays in view
+    ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-horizon"), "gaps1-12-horizon"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 

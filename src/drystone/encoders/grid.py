@@ -169,6 +169,16 @@ class OrderIndependentGrid:
         return out
 
 
+def _far_side(state: BuildState) -> int:
+    """``-1`` when the grounds other than the start ground lie left of it (smaller ``x``), else ``+1``."""
+    task = state.task  # type: ignore[attr-defined]
+    s = state.structure
+    start = task.start_ground
+    xs = [float(g.cells[:, 0].mean()) for i, g in enumerate(s.grounds) if i != start]
+    here = float(s.grounds[start].cells[:, 0].mean())
+    return -1 if xs and float(np.mean(xs)) < here else 1
+
+
 @dataclass(frozen=True)
 class TipCentredGrid:
     """A grid encoder's output re-centred horizontally on the last block ("oi-tip", "od-tip").
@@ -186,14 +196,23 @@ class TipCentredGrid:
     at most ``k`` columns from ``x_tip``; "oi-local": k = 8): ``[C+1, 2k+1, H+1]``.  A far ground more
     than ``k`` columns away is then out of view, so the first blocks of a wide gap look like those of
     any other gap whose far ground is out of view (a policy sees what is near the block it builds on).
+
+    With ``ahead = a`` the window keeps its width but shows only ``a`` columns on the far side of the
+    last block (the side of the grounds other than the start ground; "oi-horizon": a = 8): the
+    columns beyond are zero, as outside the grid.  The structure behind the last block stays in view.
     """
 
     base: OrderIndependentGrid | OrderDependentGrid
     half_width: int | None = None
+    ahead: int | None = None
 
     def __post_init__(self) -> None:
         if self.half_width is not None and self.half_width < 1:
             raise ValueError(f"half_width must be >= 1 (or None for the whole window), got {self.half_width}")
+        if self.ahead is not None and self.ahead < 1:
+            raise ValueError(f"ahead must be >= 1 (or None for the whole window), got {self.ahead}")
+        if self.half_width is not None and self.ahead is not None:
+            raise ValueError("give half_width or ahead, not both")
 
     @property
     def obstacles(self) -> bool:
@@ -220,6 +239,11 @@ class TipCentredGrid:
             x0 = w - tip
             out[:-1, x0 : x0 + w + 1] = self.base(state)
             out[-1, x0 : x0 + w, :h] = 1.0
+            if self.ahead is not None:
+                if _far_side(state) < 0:
+                    out[:, : w - self.ahead] = 0.0
+                else:
+                    out[:, w + self.ahead + 1 :] = 0.0
             return out
         # window column j shows grid column tip - k + j (the base's guard column w included)
         out = np.zeros(self.shape(w, h), dtype=np.float32)
@@ -267,11 +291,16 @@ def _od_tip(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> 
 
 
 LOCAL_HALF_WIDTH = 8
-"""Columns on each side of the last block that the ``"oi-local"`` encoder shows."""
+"""Columns on each side of the last block that the ``"oi-local"`` encoder shows (and ahead of it, on the
+far grounds' side, that ``"oi-horizon"`` shows)."""
 
 
 def _oi_local(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> TipCentredGrid:
     return TipCentredGrid(_oi(max_blocks, n_robots, n_regions, obstacles), LOCAL_HALF_WIDTH)
+
+
+def _oi_horizon(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> TipCentredGrid:
+    return TipCentredGrid(_oi(max_blocks, n_robots, n_regions, obstacles), ahead=LOCAL_HALF_WIDTH)
 
 
 register_encoder("od", _od, replace=True)
@@ -279,5 +308,6 @@ register_encoder("oi", _oi, replace=True)
 register_encoder("oi-tip", _oi_tip, replace=True)
 register_encoder("od-tip", _od_tip, replace=True)
 register_encoder("oi-local", _oi_local, replace=True)
+register_encoder("oi-horizon", _oi_horizon, replace=True)
 
 __all__ = ["EncoderInput", "OrderDependentGrid", "OrderIndependentGrid", "TipCentredGrid", "grid_encoder"]

@@ -109,6 +109,9 @@ class TrainConfig:
         exit_jobs: expert iteration: worker processes that plan the labels in parallel (1: plan in
             the training process; 2 uses both cores of a 2-core machine); the labels are the same (a
             script needs the ``if __name__ == "__main__":`` guard: the workers are spawned).
+        exit_explore: expert iteration: in the apprentice's rollouts, each action is with this
+            probability a uniformly drawn legal one instead of a draw from the policy (DAgger-style: the
+            planner then labels states off the apprentice's own path too; 0: the policy alone).
         seed: seed of everything (network initialisation, episodes, actions, sampling).
         threads: torch intra-op threads.
         device: ``"auto"`` (CUDA when available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``
@@ -162,6 +165,7 @@ class TrainConfig:
     exit_value_coef: float = 0.5
     exit_seed_plans: bool = True
     exit_jobs: int = 1
+    exit_explore: float = 0.0
     seed: int = 0
     threads: int = 2
     device: str = "auto"
@@ -205,6 +209,8 @@ class TrainConfig:
                     raise ConfigError(f"{name} must be a positive number of seconds, got {v}")
             if not (self.exit_value_coef >= 0 and math.isfinite(self.exit_value_coef)):
                 raise ConfigError(f"exit_value_coef must be >= 0, got {self.exit_value_coef}")
+            if not 0.0 <= self.exit_explore <= 1.0:  # (NaN fails both comparisons)
+                raise ConfigError(f"exit_explore must be a probability in [0, 1], got {self.exit_explore}")
             from drystone.plan.registry import SEARCHES
 
             if self.exit_label_algo not in SEARCHES:

@@ -579,6 +579,16 @@ class ExItTrainer(RunBase):
             return [obs[a] for a in self.env.possible_agents]
         return [self.env.observe(state)]
 
+    def _explore(self, q: int, obs: dict[str, np.ndarray]) -> int:
+        """The apprentice's action ``q`` (a position among the legal actions of ``obs``), or with
+        probability ``exit_explore`` a uniformly drawn position (no draw at all when it is 0)."""
+        eps = self.cfg.exit_explore
+        if eps > 0.0 and self.rng.random() < eps:
+            n = int(np.count_nonzero(obs["action_mask"]))
+            if n > 0:
+                return int(self.rng.integers(n))
+        return q
+
     def _rollout(self) -> list[tuple[BuildState, list[dict[str, np.ndarray]]]]:
         """One episode of the sampled apprentice(s); the states they acted in, with what each saw."""
         env = self.env
@@ -596,7 +606,8 @@ class ExItTrainer(RunBase):
                 seen = [obs_d[a] for a in agents]
                 states.append((st, seen))
                 os_ = [self.observer.observe(seen[i], st, robot=i) for i in range(len(agents))]
-                qs = [self._act(i, os_[i], "explore", self.act_gen) for i in range(len(agents))]
+                qs = [self._explore(self._act(i, os_[i], "explore", self.act_gen), seen[i])
+                      for i in range(len(agents))]
                 obs_d, rewards, terms, truncs, infos = env.step(
                     {a: self.observer.env_action(os_[i], qs[i]) for i, a in enumerate(agents)})
                 ret += float(np.mean([rewards[a] for a in agents]))
@@ -611,7 +622,7 @@ class ExItTrainer(RunBase):
                 assert env.state is not None
                 states.append((env.state, [obs]))
                 o = self.observer.observe(obs, env.state)
-                q = self._act(0, o, "explore", self.act_gen)
+                q = self._explore(self._act(0, o, "explore", self.act_gen), obs)
                 obs, r, term, trunc, info = env.step(self.observer.env_action(o, q))
                 ret += float(r)
                 self.env_steps += 1
