@@ -53,6 +53,12 @@ def _legal(obs: dict[str, Any], info: dict[str, Any], pick: str) -> np.ndarray:
     return np.flatnonzero(obs["action_mask"])
 
 
+def _pick(rng: np.random.Generator, legal: np.ndarray) -> int:
+    """A uniformly drawn entry of ``legal``: the draw of ``rng.choice(legal)`` (the same index from the
+    same generator state) without its 6 µs of argument handling, which the steps/s would count."""
+    return int(legal[rng.integers(len(legal))])
+
+
 def run_central(config: de.EnvConfig, steps: int, seed: int, pick: str, graph: bool = False) -> Result:
     env = de.AssemblyEnv(_configure(config, pick))
     encoder = None
@@ -69,7 +75,7 @@ def run_central(config: de.EnvConfig, steps: int, seed: int, pick: str, graph: b
     t_start = time.perf_counter()
     for _ in range(steps):
         t0 = time.perf_counter()
-        action = int(rng.choice(_legal(obs, info, pick)))
+        action = _pick(rng, _legal(obs, info, pick))
         obs, _, term, trunc, info = env.step(action)
         if encoder is not None:
             assert env.state is not None
@@ -95,7 +101,7 @@ def run_parallel(config: de.EnvConfig, steps: int, seed: int, pick: str) -> Resu
     t_start = time.perf_counter()
     for _ in range(steps):
         t0 = time.perf_counter()
-        acts = {a: int(rng.choice(_legal(obs[a], infos[a], pick))) for a in env.agents}
+        acts = {a: _pick(rng, _legal(obs[a], infos[a], pick)) for a in env.agents}
         obs, _, _, _, infos = env.step(acts)
         times.append(time.perf_counter() - t0)
         length += 1

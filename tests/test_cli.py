@@ -196,7 +196,7 @@ def test_several_files_human_output_with_a_malformed_one(capsys, tmp_path) -> No
 def test_files_with_the_same_text_are_solved_once_and_each_gets_its_verdict(capsys, tmp_path, monkeypatch) -> None:
     """Same text, same verdict: ``check`` parses, builds and solves a repeated text once; every file
     still gets its own line (with its own name), and a file with other text is checked on its own."""
-    import drystone.sim.fileio as fileio
+    from drystone.sim import fileio
 
     calls: list[int] = []
     real = fileio.verdict

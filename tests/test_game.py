@@ -139,3 +139,60 @@ def test_decoded_action_matches_the_env_placement() -> None:
     env.step(a)
     assert env.state.structure.n_blocks == 1
     assert action.placement is not None and env.state.structure.blocks[0].offset == action.placement.offset
+
+
+# --------------------------------------------------------------------------- remembered verdicts
+
+
+def test_remembered_verdicts_equal_the_lp_and_tell_structures_apart() -> None:
+    """``VerdictMemo`` answers every release check of random episodes as a fresh LP does, answers a
+    structure it has seen from memory, and keeps structures with other holds, other gaps or another
+    friction apart; ``capacity`` bounds what it keeps (0: nothing)."""
+    from drystone.game import VerdictMemo, verdict_key
+    from drystone.sim.physics import StaticsSolver
+
+    memo = VerdictMemo(StaticsSolver(), capacity=100_000)
+    fresh = StaticsSolver(warm=False)
+    env = AssemblyEnv(make_config("exp5.3", encoder="none", remove_colliding=True))
+    rng = np.random.default_rng(11)
+    checked, stable = 0, 0
+    for episode in range(60):
+        env.reset(seed=episode, options={"gap": int(rng.integers(1, 8))})
+        while env.state is not None and not env.state.done:
+            s = env.state.structure
+            for r in range(len(s.holds)):
+                if s.holds[r] >= 0:
+                    released = s.release(r)
+                    truth = released.is_stable(fresh)
+                    assert memo(released) is truth
+                    checked += 1
+                    stable += truth
+            env.step(int(rng.choice(env.unwrapped.legal_actions())))
+    assert memo.hits > 0 and memo.misses == len(memo) and 0 < stable < checked
+    # the same blocks, other holds / another gap / another friction: other keys
+    env.reset(seed=0, options={"gap": 3})
+    env.step(int(env.unwrapped.legal_actions()[0]))
+    s = env.state.structure
+    assert s.holds[0] >= 0
+    assert verdict_key(s) != verdict_key(s.release(0))
+    b = s.blocks[0]
+    again = env.state.task.structure.place(b.shape, b.offset, held_by=0).structure
+    assert verdict_key(again) == verdict_key(s)  # the same task, block and holds: the same key
+    slippery = env.state.task.structure.place(b.shape, b.offset, held_by=0, friction=0.1).structure
+    assert verdict_key(slippery) != verdict_key(s)
+    env.reset(seed=0, options={"gap": 4})
+    env.step(int(env.unwrapped.legal_actions()[0]))
+    t = env.state.structure
+    assert [(c.shape.name, c.offset) for c in t.blocks] == [(c.shape.name, c.offset) for c in s.blocks]
+    assert verdict_key(t) != verdict_key(s)  # other grounds
+    # bounded
+    small = VerdictMemo(StaticsSolver(), capacity=3)
+    none = VerdictMemo(StaticsSolver(), capacity=0)
+    states = []
+    env.reset(seed=1, options={"gap": 6})
+    while not env.state.done:
+        states.append(env.state.structure.release_all())
+        env.step(int(env.unwrapped.legal_actions()[0]))
+    for st in states:
+        assert small(st) is none(st) is st.is_stable(fresh)
+    assert len(small) == min(3, len(set(map(verdict_key, states)))) and len(none) == 0

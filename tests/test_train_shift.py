@@ -168,7 +168,13 @@ def test_the_local_grid_is_the_middle_of_the_tip_centred_window():
 def test_the_horizon_grid_hides_only_what_lies_beyond_its_reach_ahead():
     """``oi-horizon`` is the ``oi-tip`` window with the columns more than 8 ahead of the last block (on
     the far ground's side) zeroed, and equal to it elsewhere, at every state of random episodes."""
-    from drystone.encoders.grid import LOCAL_HALF_WIDTH, OrderIndependentGrid, TipCentredGrid, _far_side, grid_encoder
+    from drystone.encoders.grid import (
+        LOCAL_HALF_WIDTH,
+        OrderIndependentGrid,
+        TipCentredGrid,
+        _far_side,
+        grid_encoder,
+    )
 
     a = LOCAL_HALF_WIDTH
     env = de.AssemblyEnv(de.make_config("exp5.3").with_(encoder="oi-tip"))

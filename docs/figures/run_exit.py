@@ -63,7 +63,7 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-tip"), "gaps1-12-tip"),
     # ... and cut to the 8 columns on each side of the last block ("oi-local"): a far ground farther
     # away is out of view, so a wide gap's first blocks look like those of the widest trained gaps
-    ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-local"), "gaps1-12-local"),
+    ("exp5.3-exit", (0, 1, 2), ("episodes=288", "train_gaps=1,12", "encoder=oi-local"), "gaps1-12-local"),
     # ... with a fifth of the rollouts' actions drawn uniformly (the planner labels the states they lead to)
     ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-local", "exit_explore=0.2"),
      "gaps1-12-local-explore"),

@@ -11,7 +11,7 @@ from gymnasium import spaces
 
 from drystone.encoders.grid import grid_encoder
 from drystone.envs.core import EnvConfig
-from drystone.game import ActionSet, BuildState, sequential_step, task_from_options
+from drystone.game import ActionSet, BuildState, VerdictMemo, sequential_step, task_from_options
 from drystone.sim.physics import StaticsSolver
 from drystone.tasks.layouts import has_obstacles
 from drystone.tasks.rewards import StepOutcome
@@ -92,7 +92,7 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         self.action_space = spaces.Discrete(self.action_set.n)
         self.solver = StaticsSolver()
         self.state: BuildState | None = None
-        self._stands = lambda s: s.is_stable(self.solver)
+        self._stands = VerdictMemo(self.solver)
         self._no_legal = np.zeros(0, dtype=np.int64)
         self._no_legal.setflags(write=False)
         self._legal: np.ndarray = self._no_legal

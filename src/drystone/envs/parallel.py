@@ -17,7 +17,7 @@ from pettingzoo import ParallelEnv
 
 from drystone.encoders.grid import grid_encoder
 from drystone.envs.core import EnvConfig
-from drystone.game import ActionSet, BuildState, simultaneous_round, task_from_options, to_action
+from drystone.game import ActionSet, BuildState, VerdictMemo, simultaneous_round, task_from_options, to_action
 from drystone.sim.physics import StaticsSolver
 from drystone.tasks.layouts import has_obstacles
 from drystone.tasks.rewards import Aggregation, StepOutcome, aggregate
@@ -97,6 +97,7 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
         w, h = cfg.layout.width, cfg.layout.height
         self._obs_shape = self.encoder.shape(w, h) if self.encoder is not None else (0,)
         self.solver = StaticsSolver()
+        self._stands = VerdictMemo(self.solver)
         self.state: BuildState | None = None
         self._no_legal = np.zeros(0, dtype=np.int64)
         self._no_legal.setflags(write=False)
@@ -183,7 +184,7 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
                                       legal=self._legal)
             for a in self.possible_agents
         }
-        rnd = simultaneous_round(st.structure, acts, lambda s: s.is_stable(self.solver))
+        rnd = simultaneous_round(st.structure, acts, self._stands)
         s, failed, success = rnd.structure, rnd.failure, rnd.success
         outcomes = {a: rnd.step_outcome(self._robot(a)) for a in self.possible_agents}
         events: dict[str, str] = {a: rnd.events[self._robot(a)] for a in self.possible_agents}

@@ -35,10 +35,13 @@ from drystone.game.rules import (
     simultaneous_round,
 )
 from drystone.game.state import BuildState, decoded_action, next_robot, sequential_step, task_from_options, to_action
+from drystone.game.verdicts import VerdictMemo, verdict_key
 from drystone.tasks.buckets import GAP_BUCKETS, GapBucket, rates_by_bucket
 
 __all__ = [
     "FAILURES", "GAP_BUCKETS", "ActionSet", "GapBucket", "rates_by_bucket", "BuildState", "Decoded", "EpisodeOutcome", "Event", "Frame", "Mode", "Outcome",
     "Replay", "Round", "Stands", "Transition", "apply", "decoded_action", "finish", "let_go", "next_robot", "put", "replay",
     "sequential_step", "simultaneous_round", "task_from_options", "to_action",
+    "VerdictMemo",
+    "verdict_key",
 ]

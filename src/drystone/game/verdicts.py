@@ -1,0 +1,79 @@
+"""Stability verdicts that remember: :class:`VerdictMemo`, the environments' ``stands``.
+
+A structure's verdict (does it stand with its holds?) is a function of its grounds, its blocks (shape,
+offset and friction, in placement order) and its holds: the LP is built from nothing else.  Episodes
+of one task revisit the same states (every episode starts from the same grounds; a policy that has
+settled repeats its first placements), so the environments keep the verdicts they have paid for and
+ask the LP only for a structure they have not seen.  Random "last block" episodes with collision
+removal on exp 5.3 repeat 14 % of their stability checks within 2 000 steps and 46 % within 20 000; a
+policy that has settled repeats more.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable
+
+from drystone.sim.physics import StaticsSolver
+from drystone.sim.structure import Structure
+
+DEFAULT_CAPACITY = 8192
+"""Verdicts a :class:`VerdictMemo` keeps (the oldest are forgotten first): about 1 kB each for
+structures of a few blocks, so a few MB per environment."""
+
+
+def verdict_key(structure: Structure) -> Hashable:
+    """What a structure's verdict depends on: its ground elements (the objects: tasks are cached, so the
+    grounds of one task are the same objects in every episode), every block's ``(shape, offset,
+    friction)`` in placement order (the shape by identity, as an environment's shapes are fixed) and the
+    holds."""
+    ng = structure.n_grounds
+    elements = structure.elements
+    return (elements[:ng], tuple([(id(e.shape), e.offset, e.friction) for e in elements[ng:]]), structure.holds)
+
+
+class VerdictMemo:
+    """``stands(structure) -> bool`` with the LP of ``solver``, remembering the last ``capacity`` verdicts.
+
+    The memo keeps references to the shapes and ground elements in its keys, so an identity in a key is
+    never reused for another object while the key lives.  Not thread-safe (one per environment, like
+    its solver).
+
+    Raises (when called):
+        RuntimeError: the LP solver failed (as :meth:`Structure.is_stable`); nothing is remembered.
+    """
+
+    def __init__(self, solver: StaticsSolver, capacity: int = DEFAULT_CAPACITY) -> None:
+        if capacity < 0:
+            raise ValueError(f"capacity must be >= 0, got {capacity}")
+        self.solver = solver
+        self.capacity = capacity
+        self._seen: dict[Hashable, tuple[bool, tuple[object, ...]]] = {}
+        self.hits = 0
+        """Verdicts answered from the memo (diagnostics)."""
+        self.misses = 0
+        """Verdicts that needed the LP (diagnostics)."""
+
+    def __len__(self) -> int:
+        return len(self._seen)
+
+    def clear(self) -> None:
+        """Forget every verdict."""
+        self._seen.clear()
+
+    def __call__(self, structure: Structure) -> bool:
+        key = verdict_key(structure)
+        hit = self._seen.get(key)
+        if hit is not None:
+            self.hits += 1
+            return hit[0]
+        self.misses += 1
+        stands = structure.is_stable(self.solver)
+        if self.capacity:
+            if len(self._seen) >= self.capacity:
+                del self._seen[next(iter(self._seen))]
+            # the shapes stay referenced, so their ids in the key stay theirs
+            self._seen[key] = (stands, tuple(e.shape for e in structure.blocks))
+        return stands
+
+
+__all__ = ["DEFAULT_CAPACITY", "VerdictMemo", "verdict_key"]
