@@ -167,7 +167,8 @@ def test_at_noise_one_every_action_of_a_learner_is_random(run_dir: Path) -> None
     from drystone.train.checkpoints import load_policy
     from drystone.train.evaluation import evaluate_learners
 
-    pol = load_policy(run_dir / "checkpoint.pt")
+    pol = load_policy(run_dir)  # the run directory names its checkpoint
+    assert pol.episode == load_policy(run_dir / "checkpoint.pt").episode
     evaluate_learners(pol.env, pol.observer, pol.learners, [1, 2], {"greedy": 4}, 0,
                       perturbation=Perturbation(noise=1.0), on_episode=lambda p, g, i, r, s: steps_seen.extend(x[4] for x in s))
     assert steps_seen and all(steps_seen)

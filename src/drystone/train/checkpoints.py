@@ -41,13 +41,15 @@ def save_checkpoint(path: Path | str, payload: dict[str, Any]) -> None:
 
 def load_checkpoint(path: Path | str) -> dict[str, Any]:
     """A checkpoint written by :meth:`~drystone.train.trainer.Trainer.save` (a pickle: load only files
-    you trust).
+    you trust); ``path`` is the file or the run directory that holds it (``CHECKPOINT_NAME``).
 
     Raises:
         FileNotFoundError: no such file.
         ConfigError: not a drystone checkpoint.
     """
     path = Path(path)
+    if path.is_dir():
+        path = path / CHECKPOINT_NAME
     if not path.exists():
         raise FileNotFoundError(f"no checkpoint at {path}")
     try:

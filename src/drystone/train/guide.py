@@ -36,10 +36,9 @@ def load_guide(checkpoint: Path | str, gap: int | None = None, task: Task | None
         FileNotFoundError, drystone.train.config.ConfigError: as :func:`drystone.train.load_policy`.
         ValueError: neither ``gap`` nor ``task``, a layout without gaps, or a decentralized run.
     """
-    from drystone.train.checkpoints import CHECKPOINT_NAME, load_policy
+    from drystone.train.checkpoints import load_policy
 
-    path = Path(checkpoint)
-    policy = load_policy(path / CHECKPOINT_NAME if path.is_dir() else path)
+    policy = load_policy(checkpoint)
     if task is None:
         layout = policy.env.config.layout
         if gap is None or gap_range(layout) is None:
