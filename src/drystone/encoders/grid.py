@@ -31,6 +31,7 @@ from typing import Protocol
 import numpy as np
 
 from drystone.encoders.registry import GridEncoderLike, build_encoder, register_encoder
+from drystone.sim.shapes import Shape
 from drystone.sim.structure import Element, Structure
 
 
@@ -45,6 +46,7 @@ BuildState = EncoderInput
 
 
 _OBSTACLE_ROW, _EMPTY_ROW = 0, 1  # rows of the per-element value tables: occupancy + 2 (-2 obstacle, -1 empty)
+_OBSTACLE = -2  # occupancy of an obstacle cell
 
 
 def _padded_rows(s: Structure) -> np.ndarray:
@@ -71,26 +73,51 @@ def _holder_region(s: Structure) -> tuple[np.ndarray, np.ndarray]:
     return holder, s.region
 
 
-_SIDE_FLATS: weakref.WeakKeyDictionary[Element, tuple[tuple[int, int], np.ndarray]] = weakref.WeakKeyDictionary()
-"""Per element: the grid it was indexed for and its outer sides' flat indices (see :func:`_sides_index`)."""
+_SHAPE_FLATS: weakref.WeakKeyDictionary[Shape, tuple[tuple[int, int], np.ndarray]] = weakref.WeakKeyDictionary()
+"""Per shape: the grid it was indexed for and its outer sides' flat indices at offset (0, 0)."""
+
+
+def _element_sides(e: Element, grid: tuple[int, int]) -> np.ndarray:
+    """Element ``e``'s outer sides' flat indices for a ``grid``: its shape's at offset (0, 0) (kept
+    while the shape lives), moved by the offset (a translation by ``(dx, dy)`` adds ``dx (H+1) + dy``)."""
+    w, h = grid
+    hit = _SHAPE_FLATS.get(e.shape)
+    if hit is None or hit[0] != grid:
+        sides = e.shape.sides
+        flat = (3 * sides[:, 2] + sides[:, 3]) * ((w + 1) * (h + 1)) + sides[:, 0] * (h + 1) + sides[:, 1]
+        hit = (grid, flat.astype(np.int64))
+        _SHAPE_FLATS[e.shape] = hit
+    dx, dy = e.offset
+    moved: np.ndarray = hit[1] + (dx * (h + 1) + dy)
+    return moved
+
+
+_LAST_SIDES: tuple[tuple[Element, ...], tuple[int, int], np.ndarray] | None = None
+"""The elements, grid and result of the last :func:`_sides_index` (one tuple, replaced whole: a
+structure with one more element than the last one encoded, its child in an episode, costs one lookup)."""
 
 
 def _sides_index(s: Structure) -> np.ndarray:
     """Flat indices, into a ``[C, W+1, H+1]`` array, of the outer-side channels ``3r + s`` at every
-    element's outer sides (computed once per element and kept while it lives)."""
+    element's outer sides (computed once per element and kept while it lives; read-only)."""
+    global _LAST_SIDES
     grid = (s.width, s.height)
-    plane = (s.width + 1) * (s.height + 1)
-    cache = _SIDE_FLATS
-    parts = []
-    for e in s.elements:
-        hit = cache.get(e)
-        if hit is None or hit[0] != grid:
-            sides = e.sides
-            flat = (3 * sides[:, 2] + sides[:, 3]) * plane + sides[:, 0] * (s.height + 1) + sides[:, 1]
-            hit = (grid, flat)
-            cache[e] = hit
-        parts.append(hit[1])
-    return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+    elements = s.elements
+    last = _LAST_SIDES
+    if last is not None and last[1] == grid:
+        if last[0] is elements:
+            return last[2]
+        n = len(last[0])
+        if len(elements) == n + 1 and elements[:n] == last[0]:
+            flat = np.concatenate([last[2], _element_sides(elements[n], grid)])
+            flat.setflags(write=False)
+            _LAST_SIDES = (elements, grid, flat)
+            return flat
+    parts = [_element_sides(e, grid) for e in elements]
+    flat = np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+    flat.setflags(write=False)
+    _LAST_SIDES = (elements, grid, flat)
+    return flat
 
 
 @dataclass(frozen=True)
@@ -148,24 +175,28 @@ class OrderIndependentGrid:
         """Encode ``state``."""
         s = state.structure
         g = s.n_grounds
+        n = len(s.elements)
         out = np.zeros(self.shape(s.width, s.height), dtype=np.float32)
         out.reshape(-1)[_sides_index(s)] = 1.0
-        holder, region = _holder_region(s)
-        # value table, one row per occupancy + 2, columns (is last, is ground, holder, region)
-        table = np.zeros((len(s.elements) + 2, 4))
-        table[:, 2:] = -1.0
+        # value table [4, n + 2], rows (is last, is ground, holder, region), one column per element and
+        # then the obstacle and empty columns (occupancy -2 and -1 index them from the end)
+        table = np.empty((4, n + 2), dtype=np.float32)
+        table[0:2] = 0.0
         if s.n_blocks:
-            table[-1, 0] = 1.0
+            table[0, n - 1] = 1.0
         else:
-            table[2 : 2 + g, 0] = 1.0  # the ground cells while no block exists
-        table[2 : 2 + g, 1] = 1.0
-        table[2:, 2], table[2:, 3] = holder, region
-        table[:, 2] /= float(max(self.n_robots, 1))
-        table[:, 3] /= float(max(self.n_regions, 1))
-        rows = _padded_rows(s)
-        _fill(out[6:14], table, rows)
+            table[0, :g] = 1.0  # the ground cells while no block exists
+        table[1, :g] = 1.0
+        table[2] = -1.0 / max(self.n_robots, 1)
+        for r, b in enumerate(s.holds):
+            if b >= 0:
+                table[2, g + b] = r / max(self.n_robots, 1)
+        table[3, :n] = s.region / float(max(self.n_regions, 1))
+        table[3, n:] = -1.0 / max(self.n_regions, 1)
+        occ = s.occupancy_view(1).transpose(2, 0, 1)  # [r, x, y], the guard column and row empty
+        np.take(table, occ, axis=1, out=out[6:14].reshape(4, *occ.shape), mode="wrap")
         if self.obstacles:
-            out[14:16] = rows == _OBSTACLE_ROW
+            out[14:16] = occ == _OBSTACLE
         return out
 
 

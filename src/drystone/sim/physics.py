@@ -58,6 +58,7 @@ bounds and the robot's coefficients.
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any, cast
@@ -105,6 +106,8 @@ _CORNER_OF_COLUMN = np.array([0, 0, 0, 1, 1, 1])  # contact point (p1, p2) of an
 _ROBOT_ROW_OFFSET = np.array([0, 2, 0, 2, 1, 2, 1, 2, 2, 2], dtype=np.int64)
 _ROBOT_ENTRY_COLUMN = np.array([0, 0, 1, 1, 2, 2, 3, 3, 4, 5], dtype=np.int32)
 _ROBOT_COLUMN_START = np.array([0, 2, 4, 6, 8, 9], dtype=np.int32)
+_ROBOT_COLUMN_START_LIST = _ROBOT_COLUMN_START.tolist()
+_ROBOT_ROW_OFFSET_32 = _ROBOT_ROW_OFFSET.astype(np.int32)
 _ROBOT_ENTRIES = 10
 _ARANGE3_32 = np.arange(3, dtype=np.int32)
 _IFACE_WIDTH = 11  # an interface's row in StaticsModel._iface: n̂, t̂, p1, p2, owner, support element, support block
@@ -630,7 +633,7 @@ class StaticsModel:
         g_start = nnz + np.concatenate([[0], np.cumsum(g_counts)[:-1]])
         # the blocks' "unsupported" columns: a robot's 10 entries at every block's centroid, block
         # after block (so already in column order)
-        blocks = self._blocks.array
+        blocks = cast(FloatArray, self._blocks.array)
         first, cx, cy = blocks[:, 0:1], blocks[:, 2:3], blocks[:, 3:4]
         one = np.ones_like(cx)
         f_index = (first.astype(np.int64) + _ROBOT_ROW_OFFSET).reshape(-1)
@@ -662,34 +665,46 @@ class StaticsModel:
 
     def full_matrix(self, holds: tuple[int, ...]) -> tuple[Int32Array, Int32Array, FloatArray]:
         """CSC arrays ``(start [n_cols_total], index, value)`` of the whole LP: robots first."""
-        starts = np.zeros((len(holds), ROBOT_COLS), dtype=np.int32)
         idx: list[Int32Array] = []
         val: list[FloatArray] = []
+        starts: list[int] = []
         nnz = 0
-        for n, block in enumerate(holds):
-            if block < 0:
-                starts[n] = nnz
+        blocks = self._blocks.array
+        for block in holds:
+            if block < 0:  # a robot holding nothing: six empty columns
+                starts.extend((nnz,) * ROBOT_COLS)
                 continue
-            rows, vals, _ = self.robot_entries(block)
-            starts[n] = nnz + _ROBOT_COLUMN_START
-            idx.append(rows)
-            val.append(vals)
-            nnz += len(rows)
-        start = np.concatenate([starts.reshape(-1), self.col_start.array + nnz])
+            r, _, cx, cy = blocks[block].tolist()
+            idx.append(_ROBOT_ROW_OFFSET_32 + int(r))
+            val.append(np.array([1.0, -cy, -1.0, cy, 1.0, cx, -1.0, -cx, 1.0, -1.0]))
+            starts.extend([nnz + c for c in _ROBOT_COLUMN_START_LIST])
+            nnz += _ROBOT_ENTRIES
+        col = self.col_start.array
+        k = len(starts)
+        start = np.empty(k + len(col), dtype=np.int32)
+        start[:k] = starts
+        np.add(col, nnz, out=start[k:], casting="unsafe")
         index = np.concatenate([*idx, self.row_index.array]).astype(np.int32, copy=False)
         value = cast(FloatArray, np.concatenate([*val, self.value.array]))
-        return start.astype(np.int32, copy=False), index, value
+        return start, index, value
 
 
 def robot_bounds(holds: tuple[int, ...], physics: Physics) -> FloatArray:
-    """Upper bounds ``[6 N]`` of the robot columns (0 for a robot that holds nothing)."""
+    """Upper bounds ``[6 N]`` of the robot columns (0 for a robot that holds nothing); read-only."""
     fx, fy = physics.robot_max_force
-    per = np.array([fx, fx, fy, fy, physics.robot_max_torque, physics.robot_max_torque])
-    ub = np.zeros((len(holds), ROBOT_COLS))
-    for n, block in enumerate(holds):
-        if block >= 0:
+    return _robot_bounds(tuple(b >= 0 for b in holds), float(fx), float(fy), float(physics.robot_max_torque))
+
+
+@functools.lru_cache(maxsize=256)
+def _robot_bounds(holding: tuple[bool, ...], fx: float, fy: float, torque: float) -> FloatArray:
+    per = np.array([fx, fx, fy, fy, torque, torque])
+    ub = np.zeros((len(holding), ROBOT_COLS))
+    for n, held in enumerate(holding):
+        if held:
             ub[n] = per
-    return ub.reshape(-1)
+    out = ub.reshape(-1)
+    out.setflags(write=False)
+    return out
 
 
 @dataclass(frozen=True)
@@ -832,6 +847,23 @@ _FALLBACK_OPTIONS: tuple[dict[str, object], ...] = (
 """Solver options tried, each on a fresh HiGHS instance, when a solve ends in an error status."""
 
 
+def _read_only(a: npt.NDArray[Any]) -> npt.NDArray[Any]:
+    a.setflags(write=False)
+    return a
+
+
+_ONE_COLUMNS = _read_only(np.ones(4096))
+_ZERO_COLUMNS = _read_only(np.zeros(4096))
+_INF_COLUMNS = _read_only(np.full(4096, _INF))
+_CONTINUOUS = _read_only(np.zeros(4096, dtype=np.int32))
+
+
+def _constant(buffer: npt.NDArray[Any], n: int) -> npt.NDArray[Any]:
+    """The first ``n`` entries of a read-only constant column array (costs, bounds, integrality), a
+    fresh array of the same constant when ``n`` is larger (HiGHS copies what it is passed)."""
+    return buffer[:n] if n <= len(buffer) else np.full(n, buffer[0], dtype=buffer.dtype)
+
+
 WARM_MIN_BLOCKS = 9
 """Smallest model (in blocks) that :class:`StaticsSolver` loads incrementally.  Below it a load from
 scratch and a cold solve are faster than adding the new rows and columns, changing the robots'
@@ -869,13 +901,12 @@ class StaticsSolver:
     def _load_cold(self, model: StaticsModel, holds: tuple[int, ...], ub: FloatArray) -> None:
         start, index, value = model.full_matrix(holds)
         n_cols = len(start)
-        lower = np.zeros(n_cols)
-        upper = np.concatenate([ub, np.full(model.n_cols, _INF)])
+        upper = np.concatenate([ub, _constant(_INF_COLUMNS, model.n_cols)])
         st = self._h.passModel(
             n_cols, model.n_rows, len(index), 1, 1, 0.0,
-            np.ones(n_cols), lower, upper,
+            _constant(_ONE_COLUMNS, n_cols), _constant(_ZERO_COLUMNS, n_cols), upper,
             np.ascontiguousarray(model.row_lower), np.ascontiguousarray(model.row_upper),
-            start, index, value, np.zeros(n_cols, dtype=np.int32),
+            start, index, value, _constant(_CONTINUOUS, n_cols),
         )
         if st == highspy.HighsStatus.kError:
             raise RuntimeError("HiGHS rejected the structure LP (internal error)")
