@@ -14,9 +14,10 @@ exists), "is ground" ×2, holder ×2, region ×2 (as OD).
 
 With ``obstacles=True`` both encoders append two channels (r = 0, 1) that are 1 on obstacle cells.
 
-A call costs a few array operations whatever the number of blocks: every element's outer sides are
-indexed once while the element lives, and the per-cell channels are one lookup of a small per-element
-value table (one row per element, plus obstacle and empty) at the occupancy grid.
+A call costs a few array operations whatever the number of blocks: every shape's outer sides are
+indexed once (an element's are its shape's moved by its offset), and the per-cell channels are one
+lookup of a small per-element value table (one entry per element, plus obstacle and empty) at the
+occupancy grid.
 
 Both are registered in :data:`drystone.encoders.registry.ENCODERS` as ``"od"`` and ``"oi"``;
 :func:`grid_encoder` builds any registered encoder by name.
@@ -99,7 +100,8 @@ structure with one more element than the last one encoded, its child in an episo
 
 def _sides_index(s: Structure) -> np.ndarray:
     """Flat indices, into a ``[C, W+1, H+1]`` array, of the outer-side channels ``3r + s`` at every
-    element's outer sides (computed once per element and kept while it lives; read-only)."""
+    element's outer sides (read-only): each element's are its shape's moved by its offset, and a
+    structure that extends the last one encoded by one element extends that one's indices."""
     global _LAST_SIDES
     grid = (s.width, s.height)
     elements = s.elements
