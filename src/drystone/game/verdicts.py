@@ -22,20 +22,21 @@ structures of a few blocks, so a few MB per environment."""
 
 
 def verdict_key(structure: Structure) -> Hashable:
-    """What a structure's verdict depends on: its ground elements (the objects: tasks are cached, so the
-    grounds of one task are the same objects in every episode), every block's ``(shape, offset,
-    friction)`` in placement order (the shape by identity, as an environment's shapes are fixed) and the
-    holds."""
+    """What a structure's verdict depends on: its physics (by identity), its ground elements (the
+    objects: tasks are cached, so the grounds of one task are the same objects in every episode), every
+    block's ``(shape, offset, friction)`` in placement order (the shape by identity, as an environment's
+    shapes are fixed) and the holds."""
     ng = structure.n_grounds
     elements = structure.elements
-    return (elements[:ng], tuple([(id(e.shape), e.offset, e.friction) for e in elements[ng:]]), structure.holds)
+    return (id(structure.physics), elements[:ng],
+            tuple([(id(e.shape), e.offset, e.friction) for e in elements[ng:]]), structure.holds)
 
 
 class VerdictMemo:
     """``stands(structure) -> bool`` with the LP of ``solver``, remembering the last ``capacity`` verdicts.
 
-    The memo keeps references to the shapes and ground elements in its keys, so an identity in a key is
-    never reused for another object while the key lives.  Not thread-safe (one per environment, like
+    The memo keeps references to the physics, shapes and ground elements of its keys, so an identity in
+    a key is never reused for another object while the key lives.  Not thread-safe (one per environment, like
     its solver).
 
     Raises (when called):
@@ -71,8 +72,8 @@ class VerdictMemo:
         if self.capacity:
             if len(self._seen) >= self.capacity:
                 del self._seen[next(iter(self._seen))]
-            # the shapes stay referenced, so their ids in the key stay theirs
-            self._seen[key] = (stands, tuple(e.shape for e in structure.blocks))
+            # the physics and the shapes stay referenced, so their ids in the key stay theirs
+            self._seen[key] = (stands, (structure.physics, *(e.shape for e in structure.blocks)))
         return stands
 
 
