@@ -46,22 +46,19 @@ class EncoderInput(Protocol):
 BuildState = EncoderInput
 
 
-_OBSTACLE_ROW, _EMPTY_ROW = 0, 1  # rows of the per-element value tables: occupancy + 2 (-2 obstacle, -1 empty)
 _OBSTACLE = -2  # occupancy of an obstacle cell
 
 
-def _padded_rows(s: Structure) -> np.ndarray:
-    """``[2, W+1, H+1]`` (indexed ``[r, x, y]``) row of every cell in a per-element value table:
-    ``occupancy + 2`` (0 obstacle, 1 empty, ``2 + e`` element ``e``), the guard column and row empty."""
-    return np.add(s.occupancy_view(1).transpose(2, 0, 1), 2)  # (the guard cells read -1: empty)
-
-
-def _fill(out: np.ndarray, table: np.ndarray, rows: np.ndarray) -> None:
-    """Write ``table`` ``[n_elements + 2, m]`` (float64) looked up at ``rows`` into ``out`` ``[2m, W+1,
-    H+1]`` (float32), channel ``2c + r`` holding column ``c`` for cells with orientation ``r``."""
-    m = table.shape[1]
+def _gather(out: np.ndarray, table: np.ndarray, s: Structure) -> np.ndarray:
+    """Write the float32 value table ``table`` ``[m, n_elements + 2]`` (one column per element, then
+    the obstacle and empty columns, which occupancy -2 and -1 index from the end) looked up at every
+    cell into ``out`` ``[2m, W+1, H+1]``, channel ``2c + r`` holding row ``c`` for cells with
+    orientation ``r`` (the guard column and row read empty).  Returns the ``[2, W+1, H+1]`` occupancy
+    view it read (indexed ``[r, x, y]``)."""
     assert out.flags.c_contiguous  # (so that the reshape below is a view written in place)
-    np.take(table.T.astype(np.float32), rows, axis=1, out=out.reshape(m, *rows.shape), mode="clip")
+    occ = s.occupancy_view(1).transpose(2, 0, 1)
+    np.take(table, occ, axis=1, out=out.reshape(len(table), *occ.shape), mode="wrap")
+    return occ
 
 
 def _holder_region(s: Structure) -> tuple[np.ndarray, np.ndarray]:
@@ -144,16 +141,19 @@ class OrderDependentGrid:
         s = state.structure
         g = s.n_grounds
         holder, region = _holder_region(s)
-        ids = np.concatenate([np.zeros(g, dtype=np.int64), np.arange(1, s.n_blocks + 1, dtype=np.int64)])
-        # value table, one row per occupancy + 2, columns (block id, holder, region) before scaling
-        table = np.full((len(s.elements) + 2, 3), -1.0)
-        table[2:, 0], table[2:, 1], table[2:, 2] = ids, holder, region
-        table /= np.array([max(sc, 1) for sc in (self.max_blocks, self.n_robots, self.n_regions)], dtype=np.float64)
-        rows = _padded_rows(s)
+        n = len(s.elements)
+        scale = np.array([max(sc, 1) for sc in (self.max_blocks, self.n_robots, self.n_regions)], dtype=np.float64)
+        # value table [3, n + 2], rows (block id, holder, region) scaled, -1 on obstacle and empty
+        table = np.empty((3, n + 2), dtype=np.float32)
+        table[0, :g] = 0.0
+        table[0, g:n] = np.arange(1, s.n_blocks + 1) / scale[0]
+        table[1, :n] = holder / scale[1]
+        table[2, :n] = region / scale[2]
+        table[:, n:] = (-1.0 / scale)[:, None]
         out = np.empty(self.shape(s.width, s.height), dtype=np.float32)
-        _fill(out[:6], table, rows)
+        occ = _gather(out[:6], table, s)
         if self.obstacles:
-            out[6:8] = rows == _OBSTACLE_ROW
+            out[6:8] = occ == _OBSTACLE
         return out
 
 
@@ -189,14 +189,13 @@ class OrderIndependentGrid:
         else:
             table[0, :g] = 1.0  # the ground cells while no block exists
         table[1, :g] = 1.0
-        table[2] = -1.0 / max(self.n_robots, 1)
+        table[2] = -1.0 / max(self.n_robots, 1)  # (the holders written into the row directly)
         for r, b in enumerate(s.holds):
             if b >= 0:
                 table[2, g + b] = r / max(self.n_robots, 1)
         table[3, :n] = s.region / float(max(self.n_regions, 1))
         table[3, n:] = -1.0 / max(self.n_regions, 1)
-        occ = s.occupancy_view(1).transpose(2, 0, 1)  # [r, x, y], the guard column and row empty
-        np.take(table, occ, axis=1, out=out[6:14].reshape(4, *occ.shape), mode="wrap")
+        occ = _gather(out[6:14], table, s)
         if self.obstacles:
             out[14:16] = occ == _OBSTACLE
         return out
@@ -258,26 +257,28 @@ class TipCentredGrid:
 
     def shape(self, width: int, height: int) -> tuple[int, int, int]:
         """Output shape ``(C + 1, 2W + 1, H + 1)`` (``(C + 1, 2k + 1, H + 1)`` with ``half_width = k``)."""
-        cols = 2 * width + 1 if self.half_width is None else 2 * self.half_width + 1
-        return (self.channels(), cols, height + 1)
+        k = width if self.half_width is None else self.half_width
+        return (self.channels(), 2 * k + 1, height + 1)
 
     def __call__(self, state: BuildState) -> np.ndarray:
         """Encode ``state`` (a :class:`~drystone.game.state.BuildState`: it needs ``last_element``)."""
         s = state.structure
         w, h = s.width, s.height
         tip = int(s.elements[state.last_element].cells[:, 0].min())  # type: ignore[attr-defined]
-        k = self.half_width
-        if k is None:
-            out = np.zeros(self.shape(w, h), dtype=np.float32)
-            x0 = w - tip
-            out[:-1, x0 : x0 + w + 1] = self.base(state)
-            out[-1, x0 : x0 + w, :h] = 1.0
-            if self.ahead is not None:
-                if _far_side(state) < 0:
-                    out[:, : w - self.ahead] = 0.0
-                else:
-                    out[:, w + self.ahead + 1 :] = 0.0
-            return out
+        k = w if self.half_width is None else self.half_width
+        # window column j shows grid column tip - k + j (the base's guard column w included)
+        out = np.zeros(self.shape(w, h), dtype=np.float32)
+        lo, hi = max(tip - k, 0), min(tip + k, w)  # the grid columns in view (tip is among them)
+        j0 = lo - (tip - k)
+        out[:-1, j0 : j0 + hi - lo + 1] = self.base(state)[:, lo : hi + 1]
+        inside = min(hi, w - 1) - lo + 1
+        out[-1, j0 : j0 + inside, :h] = 1.0
+        if self.ahead is not None:  # (a whole window: the last block sits in column w)
+            if _far_side(state) < 0:
+                out[:, : w - self.ahead] = 0.0
+            else:
+                out[:, w + self.ahead + 1 :] = 0.0
+        return out
         # window column j shows grid column tip - k + j (the base's guard column w included)
         out = np.zeros(self.shape(w, h), dtype=np.float32)
         lo, hi = max(tip - k, 0), min(tip + k, w)  # grid columns in view (guard column w included)

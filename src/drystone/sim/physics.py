@@ -658,10 +658,12 @@ class StaticsModel:
     def robot_entries(self, block: int) -> tuple[Int32Array, FloatArray, Int32Array]:
         """Matrix entries of a robot holding ``block``: rows ``[10]``, values ``[10]``, and the
         local column (0..5) of each entry, for ``Fx+, Fx−, Fy+, Fy−, M+, M−`` at its centroid."""
-        r, _, cx, cy = self._blocks.array[block].tolist()
-        rows = (_ROBOT_ROW_OFFSET + int(r)).astype(np.int32)
-        vals = np.array([1.0, -cy, -1.0, cy, 1.0, cx, -1.0, -cx, 1.0, -1.0])
+        rows, vals = self._robot_rows_values(block)
         return rows, vals, _ROBOT_ENTRY_COLUMN.copy()
+
+    def _robot_rows_values(self, block: int) -> tuple[Int32Array, FloatArray]:
+        r, _, cx, cy = self._blocks.array[block].tolist()
+        return _ROBOT_ROW_OFFSET_32 + int(r), np.array([1.0, -cy, -1.0, cy, 1.0, cx, -1.0, -cx, 1.0, -1.0])
 
     def full_matrix(self, holds: tuple[int, ...]) -> tuple[Int32Array, Int32Array, FloatArray]:
         """CSC arrays ``(start [n_cols_total], index, value)`` of the whole LP: robots first."""
@@ -669,14 +671,13 @@ class StaticsModel:
         val: list[FloatArray] = []
         starts: list[int] = []
         nnz = 0
-        blocks = self._blocks.array
         for block in holds:
             if block < 0:  # a robot holding nothing: six empty columns
                 starts.extend((nnz,) * ROBOT_COLS)
                 continue
-            r, _, cx, cy = blocks[block].tolist()
-            idx.append(_ROBOT_ROW_OFFSET_32 + int(r))
-            val.append(np.array([1.0, -cy, -1.0, cy, 1.0, cx, -1.0, -cx, 1.0, -1.0]))
+            rows, vals = self._robot_rows_values(block)
+            idx.append(rows)
+            val.append(vals)
             starts.extend([nnz + c for c in _ROBOT_COLUMN_START_LIST])
             nnz += _ROBOT_ENTRIES
         col = self.col_start.array
