@@ -493,3 +493,20 @@ def test_huge_integer_is_malformed(capsys, tmp_path, change) -> None:
     change(doc)
     code, _, err = run(capsys, write(tmp_path, doc))
     assert code == 2 and len(err.splitlines()) == 1
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly() -> None:
+    # `drystone check --json *.json | head -1`: more lines than a pipe holds (so the writer must see the
+    # closed pipe), the reader closes after the first; no traceback, the status of a SIGPIPE'd tool
+    files = [str(EXAMPLES / name) for name in EXAMPLE_FILES] * 60
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "drystone", "check", "--json", *files],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    first = json.loads(proc.stdout.readline())
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141, err
+    assert first["file"] == files[0]
+    assert "Traceback" not in err and "BrokenPipe" not in err, err

@@ -4,6 +4,7 @@ are in :mod:`drystone.commands`."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -36,6 +37,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("drystone: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader of our output went away (``drystone check --json *.json | head``): stop quietly, as
+        # other Unix tools do, with 128 + SIGPIPE; stdout is pointed at /dev/null so that Python's own
+        # flush at exit does not raise (and print a traceback) again
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+        return 141
 
 
 if __name__ == "__main__":  # pragma: no cover
