@@ -510,3 +510,11 @@ def test_a_reader_that_goes_away_ends_the_command_quietly() -> None:
     assert proc.wait(timeout=120) == 141, err
     assert first["file"] == files[0]
     assert "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+@pytest.mark.parametrize("command", [["train", "--preset", "quick-sac"], ["robustness"]])
+def test_every_output_option_has_the_short_form_o(command) -> None:
+    from drystone.cli import build_parser
+
+    args, _ = build_parser().parse_known_args([*command, "-o", "somewhere"])
+    assert args.out == "somewhere"

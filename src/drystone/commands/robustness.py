@@ -161,7 +161,7 @@ def add_commands(subparsers: Any) -> None:
     p.add_argument("--planner-budget", type=float, default=10.0, help="seconds per planner call (default 10)")
     p.add_argument("--record", choices=("none", "failures", "all"), default="failures",
                    help="episodes written to OUT/episodes/ (default the failures)")
-    p.add_argument("--out", required=True, metavar="DIR", help="results folder")
+    p.add_argument("-o", "--out", required=True, metavar="DIR", help="results folder")
     p.add_argument("--report-only", action="store_true", help="table and plot from OUT/results.json only")
     p.set_defaults(func=cmd_robustness)
 

@@ -73,7 +73,7 @@ def add_commands(subparsers: Any) -> None:
     train.add_argument("--preset", metavar="NAME", help="a preset (see --list-presets)")
     train.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                        help="override a configuration field (repeatable)")
-    train.add_argument("--out", metavar="DIR", help="run directory (default runs/PRESET-seedN)")
+    train.add_argument("-o", "--out", metavar="DIR", help="run directory (default runs/PRESET-seedN)")
     train.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     train.add_argument("--no-tensorboard", action="store_true", help="CSV logs only")
