@@ -165,4 +165,7 @@ def feasible_placements(
     if len(out) > 1:
         order = np.argsort(cols[0], kind="stable")
         cols = [c[order] for c in cols]
-    return FeasiblePlacements(*cols)
+    # (already int64 and bool: astype without a copy states the dtypes for the type checker)
+    *ints, ok = cols
+    sup, shp, kk, sside, nside, off = (c.astype(np.int64, copy=False) for c in ints)
+    return FeasiblePlacements(sup, shp, kk, sside, nside, off, ok.astype(bool, copy=False))
