@@ -165,6 +165,25 @@ def test_the_local_grid_is_the_middle_of_the_tip_centred_window():
         TipCentredGrid(OrderIndependentGrid(), 0)
 
 
+@pytest.mark.parametrize("k", [4, 5])
+def test_the_narrow_local_grids_are_the_middle_of_the_tip_centred_window(k):
+    """``oi-local4`` / ``oi-local5`` are the ``2k + 1`` middle columns of the ``oi-tip`` window."""
+    from drystone.encoders.grid import NARROW_HALF_WIDTHS, grid_encoder
+
+    assert k in NARROW_HALF_WIDTHS
+    env = de.AssemblyEnv(de.make_config("exp5.3").with_(encoder="oi-tip"))
+    narrow = grid_encoder(f"oi-local{k}", 30, 2, 2)
+    w, h = env.config.layout.width, env.config.layout.height
+    assert narrow.shape(w, h) == (15, 2 * k + 1, h + 1)
+    rng = np.random.default_rng(k)
+    env.reset(seed=k)
+    for _ in range(60):
+        assert np.array_equal(env.encoder(env.state)[:, w - k : w + k + 1], narrow(env.state))
+        _, _, term, trunc, _ = env.step(int(rng.choice(env.unwrapped.legal_actions())))
+        if term or trunc:
+            env.reset()
+
+
 def test_the_horizon_grid_hides_only_what_lies_beyond_its_reach_ahead():
     """``oi-horizon`` is the ``oi-tip`` window with the columns more than 8 ahead of the last block (on
     the far ground's side) zeroed, and equal to it elsewhere, at every state of random episodes."""

@@ -70,6 +70,10 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     # ... or the whole window with only 8 columns shown ahead of the last block ("oi-horizon"): the
     # structure behind stays in view
     ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-horizon"), "gaps1-12-horizon"),
+    # ... or narrower local windows (4 or 5 columns on each side): on gap 12 the far ground comes into view
+    # only where the descent begins, so a wider gap's top looks like gap 12's until its own descent
+    ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-local5"), "gaps1-12-local5"),
+    ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-local4"), "gaps1-12-local4"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 

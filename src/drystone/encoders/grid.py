@@ -26,6 +26,7 @@ Both are registered in :data:`drystone.encoders.registry.ENCODERS` as ``"od"`` a
 from __future__ import annotations
 
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -333,6 +334,18 @@ def _oi_local(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -
     return TipCentredGrid(_oi(max_blocks, n_robots, n_regions, obstacles), LOCAL_HALF_WIDTH)
 
 
+NARROW_HALF_WIDTHS = (4, 5)
+"""Half widths of the narrower ``"oi-local"`` windows ``"oi-local4"`` and ``"oi-local5"`` (the generalisation
+probes of docs/results.md: a far ground comes into view only 4 or 5 columns away)."""
+
+
+def _oi_narrow(k: int) -> Callable[[int, int, int, bool], TipCentredGrid]:
+    def factory(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> TipCentredGrid:
+        return TipCentredGrid(_oi(max_blocks, n_robots, n_regions, obstacles), k)
+
+    return factory
+
+
 def _oi_horizon(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> TipCentredGrid:
     return TipCentredGrid(_oi(max_blocks, n_robots, n_regions, obstacles), ahead=LOCAL_HALF_WIDTH)
 
@@ -343,5 +356,7 @@ register_encoder("oi-tip", _oi_tip, replace=True)
 register_encoder("od-tip", _od_tip, replace=True)
 register_encoder("oi-local", _oi_local, replace=True)
 register_encoder("oi-horizon", _oi_horizon, replace=True)
+for _k in NARROW_HALF_WIDTHS:
+    register_encoder(f"oi-local{_k}", _oi_narrow(_k), replace=True)
 
 __all__ = ["EncoderInput", "OrderDependentGrid", "OrderIndependentGrid", "TipCentredGrid", "grid_encoder"]
