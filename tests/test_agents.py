@@ -488,18 +488,29 @@ def grid_sac(seed=0):
 
 
 def mismatch(a, b, ma, mb):
-    """Largest difference between two learners' metrics (relative) and state (absolute)."""
+    """Largest difference between two learners' metrics (relative) and state (absolute): ``(metrics,
+    state)``."""
     metrics = max(abs(ma[k] - mb[k]) / max(1.0, abs(mb[k])) for k in mb)
     sa, sb = a.state_dict()["modules"], b.state_dict()["modules"]
     assert sa.keys() == sb.keys() and list(ma) == list(mb)
     state = max(float((sa[k].double() - sb[k].double()).abs().max()) for k in sa)
-    return max(metrics, state)
+    return metrics, state
+
+
+STATE_TOLERANCE = 1e-5
+"""How far the two update paths' parameters may drift apart: 1 % of one NAdam step at lr 1e-3.  A step is
+``lr · m̂ / (√v̂ + ε)``; for a weight whose gradient is of the order of ``ε`` = 1e-8 (the weights before a
+BatchNorm get such gradients, their terms cancel) its size rests on the gradient's last digits, which the
+grouped convolutions and the reference's separate ones round differently from one CPU to another (an
+AMD EPYC: 1.4e-6, 0.14 % of a step; 1e-6 passed on the machine the test was written on).  A wrong
+gradient or step moves weights by a whole step (1e-3)."""
 
 
 def test_sac_update_equals_the_reference_update():
     """Three updates of the optimised ``update`` and of ``_reference_update`` (the plain code path:
     separate forwards, one backward per critic, torch's NAdam, autograd of the output layers) from
-    the same learner: losses, metrics, parameters, BatchNorm statistics and targets agree to 1e-6."""
+    the same learner: losses and metrics agree to 1e-6 (relative), parameters, BatchNorm statistics and
+    targets to :data:`STATE_TOLERANCE`."""
     import copy
 
     fast = grid_sac()
@@ -509,7 +520,8 @@ def test_sac_update_equals_the_reference_update():
         m_fast, m_ref = fast.update(batch), ref._reference_update(batch)
         for key in ("critic_loss_0", "critic_loss_1", "actor_loss", "alpha_loss"):
             assert m_fast[key] == pytest.approx(m_ref[key], rel=1e-6, abs=1e-7), (i, key)
-        assert mismatch(fast, ref, m_fast, m_ref) < 1e-6, i
+        metrics, state = mismatch(fast, ref, m_fast, m_ref)
+        assert metrics < 1e-6 and state < STATE_TOLERANCE, (i, metrics, state)
     for o_fast, o_ref in zip([fast.opt_actor, *fast.opt_critics], [ref.opt_actor, *ref.opt_critics]):
         for s_fast, s_ref in zip(o_fast.state.values(), o_ref.state.values()):
             assert float(s_fast["step"]) == float(s_ref["step"]) == 3.0
@@ -527,7 +539,8 @@ def test_the_update_comparison_catches_a_swapped_target_critic():
     batch = random_grid_batch(0)
     m_ref, m_swapped = good._reference_update(batch), swapped.update(batch)
     assert abs(m_swapped["critic_loss_0"] - m_ref["critic_loss_0"]) > 1e-3
-    assert mismatch(swapped, good, m_swapped, m_ref) > 1e-3
+    metrics, state = mismatch(swapped, good, m_swapped, m_ref)
+    assert metrics > 1e-3 and state > 100 * STATE_TOLERANCE
 
 
 @pytest.mark.parametrize("block", ["parallel", "serial"])
