@@ -518,3 +518,11 @@ def test_every_output_option_has_the_short_form_o(command) -> None:
 
     args, _ = build_parser().parse_known_args([*command, "-o", "somewhere"])
     assert args.out == "somewhere"
+
+
+def test_an_episode_file_is_named_as_one_with_the_command_that_reads_it(capsys) -> None:
+    path = str(EXAMPLES / "episodes" / "arch-gap3.json")
+    code, out, err = run(capsys, path)
+    assert code == 2 and out == ""
+    assert len(err.splitlines()) == 1
+    assert "an episode (drystone.episode/1), not a structure" in err and f"drystone render {path}" in err
