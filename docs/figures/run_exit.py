@@ -74,6 +74,8 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     # only where the descent begins, so a wider gap's top looks like gap 12's until its own descent
     ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-local5"), "gaps1-12-local5"),
     ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-local4"), "gaps1-12-local4"),
+    # ... or the graph network (thesis §4.1.1 graph: no grid, any size; absolute centroids)
+    ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=graph"), "gaps1-12-graph"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 
