@@ -108,15 +108,18 @@ def _human(name: str, v: dict[str, Any], out: TextIO, n_blocks: int) -> None:
         out.write(f"  failure: block {f['block']} {f['kind']} at ({x:.3f}, {y:.3f}), {f['amount']:.3f}\n")
 
 
-def _is_episode(text: str) -> bool:
-    """Whether ``text`` is a JSON object of the episode format (to name it when ``check`` is given one)."""
+def _episode_message(text: str, shown: str) -> str | None:
+    """What to tell a user who gave ``check`` the episode file ``shown`` (``None``: ``text`` is not one)."""
     from drystone.sim.episode import EPISODE_FORMAT
 
     try:
         data = json.loads(text)
     except (ValueError, RecursionError):
-        return False
-    return isinstance(data, dict) and data.get("format") == EPISODE_FORMAT
+        return None
+    if not (isinstance(data, dict) and data.get("format") == EPISODE_FORMAT):
+        return None
+    return (f"an episode ({EPISODE_FORMAT}), not a structure: `drystone render {shown} -o OUT.png` "
+            "replays it, checking every step, and draws its last state")
 
 
 _SEEN_MAX = 4096
@@ -126,7 +129,6 @@ _SEEN_MAX = 4096
 def cmd_check(args: argparse.Namespace) -> int:
     """``drystone check FILE...``: print each file's verdict; returns the exit status (0; 1 the solver
     failed; 2 a file is malformed)."""
-    from drystone.sim.episode import EPISODE_FORMAT
     from drystone.sim.fileio import StructureFileError, loads_structure, verdict
 
     several = len(args.files) > 1
@@ -145,9 +147,8 @@ def cmd_check(args: argparse.Namespace) -> int:
                 spec = loads_structure(text)
         except (OSError, UnicodeDecodeError, StructureFileError) as exc:
             msg = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-            if isinstance(exc, StructureFileError) and _is_episode(text):
-                msg = (f"an episode ({EPISODE_FORMAT}), not a structure: `drystone render {shown} -o OUT.png` "
-                       "replays it, checking every step, and draws its last state")
+            if isinstance(exc, StructureFileError):
+                msg = _episode_message(text, shown) or msg
             status = 2
             if args.json and several:
                 print(json.dumps({"file": shown, "error": msg}))

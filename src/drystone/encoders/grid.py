@@ -280,17 +280,6 @@ class TipCentredGrid:
             else:
                 out[:, w + self.ahead + 1 :] = 0.0
         return out
-        # window column j shows grid column tip - k + j (the base's guard column w included)
-        out = np.zeros(self.shape(w, h), dtype=np.float32)
-        lo, hi = max(tip - k, 0), min(tip + k, w)  # grid columns in view (guard column w included)
-        if lo <= hi:
-            base = self.base(state)
-            j0 = lo - (tip - k)
-            out[:-1, j0 : j0 + hi - lo + 1] = base[:, lo : hi + 1]
-            inside_hi = min(hi, w - 1)
-            if inside_hi >= lo:
-                out[-1, j0 : j0 + inside_hi - lo + 1, :h] = 1.0
-        return out
 
 
 def grid_encoder(name: str, max_blocks: int, n_robots: int, n_regions: int, obstacles: bool = False) -> GridEncoderLike:
@@ -330,16 +319,14 @@ LOCAL_HALF_WIDTH = 8
 far grounds' side, that ``"oi-horizon"`` shows)."""
 
 
-def _oi_local(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> TipCentredGrid:
-    return TipCentredGrid(_oi(max_blocks, n_robots, n_regions, obstacles), LOCAL_HALF_WIDTH)
-
-
 NARROW_HALF_WIDTHS = (4, 5)
 """Half widths of the narrower ``"oi-local"`` windows ``"oi-local4"`` and ``"oi-local5"`` (the generalisation
 probes of docs/results.md: a far ground comes into view only 4 or 5 columns away)."""
 
 
-def _oi_narrow(k: int) -> Callable[[int, int, int, bool], TipCentredGrid]:
+def _oi_local(k: int) -> Callable[[int, int, int, bool], TipCentredGrid]:
+    """The factory of the ``oi-tip`` window cut to ``k`` columns on each side of the last block."""
+
     def factory(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> TipCentredGrid:
         return TipCentredGrid(_oi(max_blocks, n_robots, n_regions, obstacles), k)
 
@@ -354,9 +341,9 @@ register_encoder("od", _od, replace=True)
 register_encoder("oi", _oi, replace=True)
 register_encoder("oi-tip", _oi_tip, replace=True)
 register_encoder("od-tip", _od_tip, replace=True)
-register_encoder("oi-local", _oi_local, replace=True)
+register_encoder("oi-local", _oi_local(LOCAL_HALF_WIDTH), replace=True)
 register_encoder("oi-horizon", _oi_horizon, replace=True)
 for _k in NARROW_HALF_WIDTHS:
-    register_encoder(f"oi-local{_k}", _oi_narrow(_k), replace=True)
+    register_encoder(f"oi-local{_k}", _oi_local(_k), replace=True)
 
 __all__ = ["EncoderInput", "OrderDependentGrid", "OrderIndependentGrid", "TipCentredGrid", "grid_encoder"]
