@@ -11,6 +11,7 @@ from gymnasium import spaces
 
 from drystone.encoders.grid import grid_encoder
 from drystone.envs.core import EnvConfig
+from drystone.envs.memo import ShallowMemo
 from drystone.game import ActionSet, BuildState, VerdictMemo, sequential_step, task_from_options
 from drystone.sim.physics import StaticsSolver
 from drystone.tasks.layouts import has_obstacles
@@ -56,6 +57,10 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
     The mask costs what the legal set costs, not what the action space costs: the legal indices are
     computed once per step (:meth:`drystone.game.actions.ActionSet.legal`) and the dense mask is
     written from them.  The arrays returned are never written to afterwards (each step builds new ones).
+    The first states of the episodes repeat (one task per gap, a few placements open at first): their
+    transitions, observations and legal actions are remembered (:attr:`memo`, a
+    :class:`~drystone.envs.memo.ShallowMemo` of the states with at most one block), which changes no
+    result, only the time.
 
     Args:
         config: an :class:`~drystone.envs.core.EnvConfig`; keyword arguments override its fields.
@@ -96,6 +101,8 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         self._no_legal = np.zeros(0, dtype=np.int64)
         self._no_legal.setflags(write=False)
         self._legal: np.ndarray = self._no_legal
+        self.memo = ShallowMemo()
+        """What the environment remembers of its episodes' first states (``ShallowMemo(-1)``: nothing)."""
 
     # ------------------------------------------------------------------ helpers
     def _set_legal(self, terminal: bool) -> None:
@@ -114,9 +121,18 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         to afterwards; a fresh zero array costs only the pages the legal set touches)."""
         return self.action_set.mask_of(self._legal)
 
-    def _obs(self) -> dict[str, np.ndarray]:
+    def _enter(self, terminal: bool) -> dict[str, np.ndarray]:
+        """Set the legal actions of the new ``self.state`` and return its observation dict (both from
+        the memo for a state it remembers)."""
         assert self.state is not None
-        obs = self.encoder(self.state) if self.encoder is not None else np.zeros((0,), np.float32)
+
+        def compute() -> tuple[np.ndarray, np.ndarray]:
+            assert self.state is not None
+            self._set_legal(terminal)
+            obs = self.encoder(self.state) if self.encoder is not None else np.zeros((0,), np.float32)
+            return obs, self._legal
+
+        obs, self._legal = self.memo.view(self.state, terminal, compute)
         return {"observation": obs, "action_mask": self._mask}
 
     def _info(self, event: str = "reset", success: bool = False) -> dict[str, Any]:
@@ -162,15 +178,17 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         super().reset(seed=seed)
         task = task_from_options(self.config.layout, options, self.np_random)
         self.state = BuildState(task.structure, task, robot=0, steps=0)
-        self._set_legal(terminal=False)
-        return self._obs(), self._info()
+        return self._enter(terminal=False), self._info()
 
     def step(self, action: int) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
         """Act for the robot whose turn it is (see the class docstring)."""
         if self.state is None or self.state.done:
             raise RuntimeError("call reset() before step(): the episode has not started or has ended")
         st = self.state
-        result = sequential_step(st, self.action_set, int(action), None, self._stands, legal=self._legal)
+        index = int(action)
+        result = self.memo.transition(
+            st, index, lambda: sequential_step(st, self.action_set, index, None, self._stands, legal=self._legal)
+        )
         reward = float(self.config.reward(result.step_outcome()))
         steps = st.steps + 1
         terminated = result.failure or result.success
@@ -185,13 +203,13 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         self.state = BuildState(
             result.structure, st.task, (st.robot + 1) % self.config.n_robots, steps, done=terminated or truncated
         )
-        self._set_legal(terminal=terminated)
+        obs = self._enter(terminal=terminated)
         if not terminated and len(self._legal) == 0:
             # a dead end: the next robot cannot act (see drystone.envs.core)
             terminated, truncated, event = True, False, "no_legal_action"
             reward = float(self.config.reward(StepOutcome("place", failure=True)))
             self.state = replace(self.state, done=True)
-        return self._obs(), reward, terminated, truncated, self._info(event, result.success)
+        return obs, reward, terminated, truncated, self._info(event, result.success)
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
         """An ``[H, W, 3]`` uint8 picture of the structure (``render_mode="rgb_array"``)."""
