@@ -100,3 +100,31 @@ def test_memo_keeps_only_shallow_states_and_stays_bounded() -> None:
         assert s.n_blocks == 0
     for s, _, _, _ in memo._views.data.values():
         assert s.n_blocks == 0
+
+
+@pytest.mark.parametrize("setup", ["exp5.2", "quick"])
+def test_memo_changes_no_round(setup: str) -> None:
+    """The same for the decentralized game: twin rollouts of random rounds (each agent a random legal
+    action or staying), with and without the memo, see the same observations, masks, rewards, flags
+    and events."""
+    cfg = de.make_config(setup)
+    envs = [de.AssemblyParallelEnv(cfg), de.AssemblyParallelEnv(cfg)]
+    envs[0].memo = ShallowMemo(-1)
+    logs: list[list[tuple]] = [[], []]
+    for env, log in zip(envs, logs):
+        rng = np.random.default_rng(5)
+        obs, _ = env.reset(seed=5)
+        for _ in range(400):
+            if not env.agents:
+                obs, _ = env.reset()
+            acts = {}
+            for a in env.agents:
+                legal = env.legal_actions(a)
+                acts[a] = int(legal[rng.integers(len(legal))]) if rng.random() < 0.7 else env.action_set.stay_index
+            obs, rewards, terms, truncs, infos = env.step(acts)
+            log.append((sorted(acts.items()), sorted(rewards.items()), sorted(terms.items()), sorted(truncs.items()),
+                        [(a, infos[a]["event"], infos[a]["n_blocks"]) for a in sorted(infos)],
+                        [(a, obs[a]["observation"].tobytes(), np.flatnonzero(obs[a]["action_mask"]).tolist())
+                         for a in sorted(obs)]))
+    assert logs[0] == logs[1]
+    assert envs[1].memo.hits > 0

@@ -5,8 +5,8 @@ to its first robots are few (exp 5.3 in "last block" mode: about three per task 
 thirteen at the second), so the first transitions of an episode are the same over and over: random
 "last block" episodes with collision removal on exp 5.3 (4.4 steps long) spend about a fifth of their
 time in the reset and the first step.  A :class:`ShallowMemo` keeps, for the states with at most
-``max_blocks`` blocks, the transition of each action taken there (:class:`~drystone.game.rules.Transition`:
-the next structure and what happened) and each state's observation and legal actions; an episode that
+``max_blocks`` blocks, the transition of each action taken there (the next structure and what
+happened) and each state's observation and legal actions; an episode that
 comes back to one of those states gets them without placing, solving or encoding again.
 
 Everything remembered is a function of what it is keyed by: structures and tasks are immutable, the
@@ -18,12 +18,11 @@ The memo is per environment (one configuration, one encoder, one action set) and
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable
-from typing import Generic, TypeVar
+from typing import Generic, TypeVar, cast
 
 import numpy as np
 
 from drystone.game import BuildState
-from drystone.game.rules import Transition
 
 MEMO_BLOCKS = 1
 """States with at most this many blocks are remembered (0: only the tasks' empty states)."""
@@ -36,6 +35,7 @@ VIEW_BYTES = 32 * 2**20
 """Bytes of observations a :class:`ShallowMemo` keeps at most (at least 64 observations)."""
 
 V = TypeVar("V")
+T = TypeVar("T")
 
 
 class _Bounded(Generic[V]):
@@ -69,7 +69,7 @@ class ShallowMemo:
                  view_bytes: int = VIEW_BYTES) -> None:
         self.max_blocks = max_blocks
         self.view_bytes = view_bytes
-        self._transitions: _Bounded[tuple[object, object, Transition]] = _Bounded(transitions)
+        self._transitions: _Bounded[tuple[object, object, object]] = _Bounded(transitions)
         self._views: _Bounded[tuple[object, object, np.ndarray, np.ndarray]] | None = None
         self.hits = 0
         """Transitions and views answered from the memo (diagnostics)."""
@@ -89,8 +89,10 @@ class ShallowMemo:
         """Whether ``state`` is shallow enough to be remembered."""
         return state.structure.n_blocks <= self.max_blocks
 
-    def transition(self, state: BuildState, action: int, compute: Callable[[], Transition]) -> Transition:
-        """The transition of flat action ``action`` in ``state`` (``compute()`` the first time)."""
+    def transition(self, state: BuildState, action: Hashable, compute: Callable[[], T]) -> T:
+        """What ``compute()`` gives for ``action`` in ``state`` (computed the first time only): a
+        :class:`~drystone.game.rules.Transition` of one flat action in the centralized game, a
+        :class:`~drystone.game.rules.Round` of the agents' actions (a tuple) in the simultaneous one."""
         if not self.remembers(state):
             return compute()
         s, task = state.structure, state.task
@@ -98,7 +100,7 @@ class ShallowMemo:
         hit = self._transitions.get(key)
         if hit is not None and hit[0] is s and hit[1] is task:
             self.hits += 1
-            return hit[2]
+            return cast(T, hit[2])
         self.misses += 1
         result = compute()
         self._transitions.put(key, (s, task, result))

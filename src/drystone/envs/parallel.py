@@ -17,7 +17,9 @@ from pettingzoo import ParallelEnv
 
 from drystone.encoders.grid import grid_encoder
 from drystone.envs.core import EnvConfig
+from drystone.envs.memo import ShallowMemo
 from drystone.game import ActionSet, BuildState, VerdictMemo, simultaneous_round, task_from_options, to_action
+from drystone.game.rules import Round
 from drystone.sim.physics import StaticsSolver
 from drystone.tasks.layouts import has_obstacles
 from drystone.tasks.rewards import Aggregation, StepOutcome, aggregate
@@ -103,6 +105,10 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
         self._no_legal.setflags(write=False)
         self._legal: np.ndarray = self._no_legal
         self._rng = np.random.default_rng()
+        self.memo = ShallowMemo()
+        """What the environment remembers of its episodes' first states: the rounds played there and
+        their observations and legal sets (:class:`~drystone.envs.memo.ShallowMemo`; ``ShallowMemo(-1)``:
+        nothing).  It changes no result, only the time."""
 
     @functools.cache  # noqa: B019 - one space object per agent, as PettingZoo expects
     def observation_space(self, agent: str) -> spaces.Dict:
@@ -140,9 +146,18 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
         self._robot(agent)  # a clear error for an unknown agent
         return self._legal
 
-    def _observations(self) -> dict[str, dict[str, np.ndarray]]:
+    def _enter(self, terminal: bool) -> dict[str, dict[str, np.ndarray]]:
+        """Set the legal actions of the new ``self.state`` and return every agent's observation (both
+        from the memo for a state it remembers)."""
         assert self.state is not None
-        grid = self.encoder(self.state) if self.encoder is not None else np.zeros((0,), np.float32)
+
+        def compute() -> tuple[np.ndarray, np.ndarray]:
+            assert self.state is not None
+            self._set_legal(terminal)
+            grid = self.encoder(self.state) if self.encoder is not None else np.zeros((0,), np.float32)
+            return grid, self._legal
+
+        grid, self._legal = self.memo.view(self.state, terminal, compute)
         mask_of = self.action_set.mask_of
         return {a: {"observation": grid, "action_mask": mask_of(self._legal)} for a in self.possible_agents}
 
@@ -170,8 +185,7 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
         task = task_from_options(self.config.layout, options, self._rng)
         self.agents = list(self.possible_agents)
         self.state = BuildState(task.structure, task, robot=-1, steps=0)
-        self._set_legal(terminal=False)
-        return self._observations(), self._infos({}, False)
+        return self._enter(terminal=False), self._infos({}, False)
 
     def step(self, actions: dict[str, int]) -> tuple[dict[str, Any], dict[str, float], dict[str, bool], dict[str, bool], dict[str, Any]]:
         """One simultaneous round (see the class docstring)."""
@@ -179,12 +193,15 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
             raise RuntimeError("call reset() before step(): the episode has not started or has ended")
         st = self.state
         aset = self.action_set
-        acts = {
-            self._robot(a): to_action(st, aset, int(actions.get(a, aset.stay_index)), None, self._robot(a),
-                                      legal=self._legal)
-            for a in self.possible_agents
-        }
-        rnd = simultaneous_round(st.structure, acts, self._stands)
+        flat = tuple(int(actions.get(a, aset.stay_index)) for a in self.possible_agents)
+
+        def play() -> Round:
+            acts = {
+                n: to_action(st, aset, index, None, n, legal=self._legal) for n, index in enumerate(flat)
+            }
+            return simultaneous_round(st.structure, acts, self._stands)
+
+        rnd = self.memo.transition(st, flat, play)
         s, failed, success = rnd.structure, rnd.failure, rnd.success
         outcomes = {a: rnd.step_outcome(self._robot(a)) for a in self.possible_agents}
         events: dict[str, str] = {a: rnd.events[self._robot(a)] for a in self.possible_agents}
@@ -201,8 +218,7 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
         raw = [self.config.reward(outcomes[a]) for a in self.possible_agents]
         rewards = dict(zip(self.possible_agents, aggregate(raw, self.aggregation)))
         self.state = BuildState(s, st.task, -1, steps, done=terminated or truncated)
-        self._set_legal(terminal=terminated)
-        obs = self._observations()
+        obs = self._enter(terminal=terminated)
         infos = self._infos(events, success)
         terms = {a: terminated for a in self.possible_agents}
         truncs = {a: truncated for a in self.possible_agents}
