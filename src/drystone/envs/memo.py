@@ -18,11 +18,12 @@ The memo is per environment (one configuration, one encoder, one action set) and
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable
-from typing import Generic, TypeVar, cast
+from typing import TypeVar, cast
 
 import numpy as np
 
 from drystone.game import BuildState
+from drystone.game.verdicts import Bounded
 
 MEMO_BLOCKS = 1
 """States with at most this many blocks are remembered (0: only the tasks' empty states)."""
@@ -34,26 +35,7 @@ structure, a few kB for one or two blocks."""
 VIEW_BYTES = 32 * 2**20
 """Bytes of observations a :class:`ShallowMemo` keeps at most (at least 64 observations)."""
 
-V = TypeVar("V")
 T = TypeVar("T")
-
-
-class _Bounded(Generic[V]):
-    """A dictionary that forgets its oldest entry beyond ``capacity`` entries."""
-
-    def __init__(self, capacity: int) -> None:
-        self.capacity = capacity
-        self.data: dict[Hashable, V] = {}
-
-    def get(self, key: Hashable) -> V | None:
-        return self.data.get(key)
-
-    def put(self, key: Hashable, value: V) -> None:
-        if self.capacity <= 0:
-            return
-        if len(self.data) >= self.capacity:
-            del self.data[next(iter(self.data))]
-        self.data[key] = value
 
 
 class ShallowMemo:
@@ -69,8 +51,8 @@ class ShallowMemo:
                  view_bytes: int = VIEW_BYTES) -> None:
         self.max_blocks = max_blocks
         self.view_bytes = view_bytes
-        self._transitions: _Bounded[tuple[object, object, object]] = _Bounded(transitions)
-        self._views: _Bounded[tuple[object, object, np.ndarray, np.ndarray]] | None = None
+        self._transitions: Bounded[tuple[object, object, object]] = Bounded(transitions)
+        self._views: Bounded[tuple[object, object, np.ndarray, np.ndarray]] | None = None
         self.hits = 0
         """Transitions and views answered from the memo (diagnostics)."""
         self.misses = 0
@@ -127,7 +109,7 @@ class ShallowMemo:
         self.misses += 1
         obs, legal = compute()
         if views is None:
-            views = self._views = _Bounded(max(64, self.view_bytes // max(obs.nbytes, 1)))
+            views = self._views = Bounded(max(64, self.view_bytes // max(obs.nbytes, 1)))
         views.put(key, (s, task, obs.copy(), legal))
         return obs, legal
 

@@ -12,6 +12,7 @@ policy that has settled repeats more.
 from __future__ import annotations
 
 from collections.abc import Hashable
+from typing import Generic, TypeVar
 
 from drystone.sim.physics import StaticsSolver
 from drystone.sim.structure import Structure
@@ -19,6 +20,45 @@ from drystone.sim.structure import Structure
 DEFAULT_CAPACITY = 8192
 """Verdicts a :class:`VerdictMemo` keeps (the oldest are forgotten first): about 1 kB each for
 structures of a few blocks, so a few MB per environment."""
+
+
+V = TypeVar("V")
+
+
+class Bounded(Generic[V]):
+    """A dictionary of at most ``capacity`` entries that forgets its oldest entry first (the
+    environments' memos); ``capacity`` 0 keeps nothing.
+
+    Raises:
+        ValueError: a negative ``capacity``.
+    """
+
+    __slots__ = ("capacity", "data")
+
+    def __init__(self, capacity: int) -> None:
+        if capacity < 0:
+            raise ValueError(f"capacity must be >= 0, got {capacity}")
+        self.capacity = capacity
+        self.data: dict[Hashable, V] = {}
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+    def get(self, key: Hashable) -> V | None:
+        """The value kept for ``key``, or None."""
+        return self.data.get(key)
+
+    def put(self, key: Hashable, value: V) -> None:
+        """Keep ``value`` for ``key`` (forgetting the oldest entry when full)."""
+        if self.capacity == 0:
+            return
+        if len(self.data) >= self.capacity:
+            del self.data[next(iter(self.data))]
+        self.data[key] = value
+
+    def clear(self) -> None:
+        """Forget everything."""
+        self.data.clear()
 
 
 def verdict_key(structure: Structure) -> Hashable:
@@ -44,11 +84,9 @@ class VerdictMemo:
     """
 
     def __init__(self, solver: StaticsSolver, capacity: int = DEFAULT_CAPACITY) -> None:
-        if capacity < 0:
-            raise ValueError(f"capacity must be >= 0, got {capacity}")
         self.solver = solver
         self.capacity = capacity
-        self._seen: dict[Hashable, tuple[bool, tuple[object, ...]]] = {}
+        self._seen: Bounded[tuple[bool, tuple[object, ...]]] = Bounded(capacity)
         self.hits = 0
         """Verdicts answered from the memo (diagnostics)."""
         self.misses = 0
@@ -69,12 +107,9 @@ class VerdictMemo:
             return hit[0]
         self.misses += 1
         stands = structure.is_stable(self.solver)
-        if self.capacity:
-            if len(self._seen) >= self.capacity:
-                del self._seen[next(iter(self._seen))]
-            # the physics and the shapes stay referenced, so their ids in the key stay theirs
-            self._seen[key] = (stands, (structure.physics, *(e.shape for e in structure.blocks)))
+        # the physics and the shapes stay referenced, so their ids in the key stay theirs
+        self._seen.put(key, (stands, (structure.physics, *(e.shape for e in structure.blocks))))
         return stands
 
 
-__all__ = ["DEFAULT_CAPACITY", "VerdictMemo", "verdict_key"]
+__all__ = ["DEFAULT_CAPACITY", "Bounded", "VerdictMemo", "verdict_key"]
