@@ -69,10 +69,10 @@ def test_training_tasks_draw_nothing_without_a_shift_and_refuse_unknown_grounds(
     env = make_env(get_preset("quick-sac"))
     rng = np.random.default_rng(0)
     state = rng.bit_generator.state
-    assert TrainingTasks(env, [1, 2], 0).draw(rng, 2) == (0, {"gap": 2})
+    assert TrainingTasks(env, [1, 2], 0).draw(rng, 2) == ({}, {"gap": 2})
     assert rng.bit_generator.state == state  # runs without a shift keep their generator streams
     tasks = TrainingTasks(env, [1], 1)
-    draws = {tasks.draw(rng, 1)[0] for _ in range(20)}
+    draws = {tasks.draw(rng, 1)[0]["shift"] for _ in range(20)}
     assert draws == {0, 1}
     assert [len(t.structure.grounds[0].cells) for t in tasks.starts(1)] == [8, 7]
     with pytest.raises(ConfigError, match="gap 2 shifted by 1"):

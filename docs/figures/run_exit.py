@@ -76,6 +76,13 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=oi-local4"), "gaps1-12-local4"),
     # ... or the graph network (thesis §4.1.1 graph: no grid, any size; absolute centroids)
     ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=graph"), "gaps1-12-graph"),
+    # ... or the training gaps also with the start ground raised into the air (a ledge) or the landing
+    # ground raised (a plateau) by 2, 4 or 6 rows: gaps 1-12 then ask for the long descents and climbs
+    # that only gaps 14-19 need from the flat tasks (twice the episodes: seven variants of each gap)
+    ("exp5.3-exit", (0,), ("episodes=576", "train_gaps=1,12", "encoder=oi-local5", "train_lift=6"),
+     "gaps1-12-local5-lift6"),
+    ("exp5.3-exit", (0,), ("episodes=576", "train_gaps=1,12", "encoder=oi-local", "train_lift=6"),
+     "gaps1-12-local-lift6"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 

@@ -178,6 +178,51 @@ def shifted_task(task: Task, dx: int) -> Task:
     return Task(s, task.start_ground, task.gap, None)
 
 
+def lifted_task(task: Task, rows: int) -> Task:
+    """``task`` with its start ground (``rows > 0``) or its other grounds (``rows < 0``) raised by
+    ``|rows|`` lattice rows, for training on bridges that must climb or descend (``TrainConfig.train_lift``).
+
+    A raised ground keeps its place in the plane: its cells ``(x, y, r)`` become ``(x − |rows|/2,
+    y + |rows|, r)`` (the lattice point ``P(x, y) = (x + y/2, y·√3/2)`` moves straight up by
+    ``|rows|·√3/2``), so the horizontal free span between the grounds is unchanged and a raised
+    ground stands in the air like a ledge (a ground is fixed; it needs nothing under it).  Cells that
+    leave the grid are dropped (a wide ground that runs to the grid's edge gets shorter).  Obstacles
+    stay.  The known solution is not carried over.
+
+    Raises:
+        ValueError: ``rows`` is odd (the grounds would move by half a cell), the task has blocks, a
+            ground would leave the grid entirely or reach its top row, or the start ground would
+            lose a cell.
+    """
+    s0 = task.structure
+    rows = int(rows)
+    if rows % 2:
+        raise ValueError(f"a lift must be an even number of rows (the grounds keep their places), got {rows}")
+    if s0.n_blocks:
+        raise ValueError("only a task without blocks can be lifted")
+    if rows == 0:
+        return task
+    up = abs(rows)
+    move = np.array([-up // 2, up, 0], dtype=np.int64)
+    s = Structure.empty(s0.width, s0.height, s0.physics)
+    for i, g in enumerate(s0.grounds):
+        raised = (i == task.start_ground) == (rows > 0)
+        cells = g.cells + move if raised else g.cells
+        inside = (cells[:, 0] >= 0) & (cells[:, 0] < s0.width)
+        if not inside.any():
+            raise ValueError(f"ground {i} leaves the {s0.width}-wide grid when raised by {up} rows; use a smaller lift")
+        if int(cells[:, 1].max()) >= s0.height - 1:
+            raise ValueError(f"ground {i} reaches the top of the {s0.height}-high grid when raised by {up} rows; "
+                             "use a smaller lift")
+        if i == task.start_ground and not inside.all():
+            raise ValueError(f"the start ground (ground {i}) would lose cells when raised by {up} rows; "
+                             "use a smaller lift")
+        s = s.add_ground(cells[inside], friction=g.friction)
+    if len(s0.obstacles):
+        s = s.add_obstacle(s0.obstacles)
+    return Task(s, task.start_ground, task.gap, None)
+
+
 def has_obstacles(layout: Layout) -> bool:
     """True when the layout's tasks may carry obstacle cells (the grid encoders add a channel)."""
     return isinstance(layout, ObstacleLayout) and bool(layout.count or layout.cells)
@@ -460,5 +505,5 @@ def layout_from_json(text: str) -> FixedLayout:
 __all__ = [
     "KNOWN_RECIPES", "CenteredGap", "FixedLayout", "Layout", "MultiGap", "Obstacles", "RandomGap",
     "GapLayout", "ObstacleLayout", "RandomTargets", "Recipe", "Task", "gap_range", "has_obstacles", "layout_from_json",
-    "make_gap", "shifted_task", "wide_cells", "with_physics",
+    "lifted_task", "make_gap", "shifted_task", "wide_cells", "with_physics",
 ]

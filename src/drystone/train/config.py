@@ -58,6 +58,11 @@ class TrainConfig:
             same gaps at other places on the grid, so that a policy does not tie what it learned to
             absolute positions.  Evaluation uses the unshifted tasks.  Every shifted ground must be
             one of the layout's ground types (exp 5.1/5.3: gap + shift within the layout's range).
+        train_lift: also train on the same gaps with the start ground (or the other grounds) raised
+            into the air by ``h`` lattice rows, ``h`` drawn uniformly from ``0, ±2, …, ±train_lift``
+            (even; :func:`~drystone.tasks.layouts.lifted_task`; 0: never): bridges that descend from
+            a ledge or climb onto a plateau, so that a policy trained on narrow gaps has seen the long
+            descents and climbs that wider gaps need.  Evaluation uses the layout's tasks.
         max_blocks: override of the step limit.
         timeout_is_failure: the step limit is a failure (thesis code) instead of a truncation.
         episodes: training episodes (thesis "train episodes").
@@ -133,6 +138,7 @@ class TrainConfig:
     gaps: tuple[int, int] | None = None
     train_gaps: tuple[int, int] | None = None
     train_shift: int = 0
+    train_lift: int = 0
     max_blocks: int | None = None
     timeout_is_failure: bool = False
     episodes: int = 1000
@@ -241,6 +247,9 @@ class TrainConfig:
             raise ConfigError(f"batch_size must be >= 1, got {self.learner.batch_size}")
         if self.train_shift < 0:
             raise ConfigError(f"train_shift must be >= 0 (cells), got {self.train_shift}")
+        if self.train_lift < 0 or self.train_lift % 2:
+            raise ConfigError(f"train_lift must be an even number of rows >= 0 (the grounds keep their places), "
+                              f"got {self.train_lift}")
         if self.updates_per_step < 0:
             raise ConfigError(f"updates_per_step must be >= 0, got {self.updates_per_step}")
         for name in ("gaps", "demo_gaps", "train_gaps"):

@@ -14,7 +14,7 @@ from drystone.envs.core import EnvConfig
 from drystone.envs.parallel import AssemblyParallelEnv
 from drystone.envs.registration import make_config
 from drystone.game import ActionSet, BuildState
-from drystone.tasks.layouts import Task, gap_range, make_gap, shifted_task
+from drystone.tasks.layouts import Task, gap_range, lifted_task, make_gap, shifted_task
 from drystone.train.config import ConfigError, TrainConfig
 
 Observation = GridObservation | GraphArrays
@@ -61,50 +61,69 @@ def eval_gaps(env: AssemblyEnv | AssemblyParallelEnv) -> list[int]:
 
 class TrainingTasks:
     """The tasks a run trains on: the gaps ``gaps``, each also translated left by ``0..shift`` cells
-    (``TrainConfig.train_shift``), built and checked once.
+    (``TrainConfig.train_shift``) and with a ground raised by ``0, 2, …, lift`` rows
+    (``TrainConfig.train_lift``: the start ground, or the others), built and checked once.
 
     Args:
         env: the run's environment (its layout and action set).
         gaps: the training gaps (the layout's, or ``train_gaps``).
-        shift: the largest translation in cells (0: the layout's own tasks).
+        shift: the largest translation in cells (0: the layout's own places).
+        lift: the largest lift in lattice rows (even; 0: the layout's own heights).
 
     Raises:
-        ConfigError: a shift on a layout without gaps, or a shifted task that the environment cannot
-            play (a ground that leaves the grid, or a shifted ground that is none of the layout's
-            ground types).
+        ConfigError: a shift or lift on a layout without gaps, or a varied task that the environment
+            cannot play (a ground that leaves the grid, or a moved ground that is none of the
+            layout's ground types).
     """
 
-    def __init__(self, env: AssemblyEnv | AssemblyParallelEnv, gaps: list[int], shift: int) -> None:
-        self.gaps, self.shift, self.layout = list(gaps), int(shift), env.config.layout
-        self.tasks: dict[tuple[int, int], Task] = {}
-        if not self.shift:
+    def __init__(self, env: AssemblyEnv | AssemblyParallelEnv, gaps: list[int], shift: int, lift: int = 0) -> None:
+        self.gaps, self.shift, self.lift, self.layout = list(gaps), int(shift), int(lift), env.config.layout
+        self.lifts = [0, *(v for k in range(2, self.lift + 1, 2) for v in (k, -k))]
+        """The lifts an episode draws from (rows; > 0 the start ground raised, < 0 the others)."""
+        self.tasks: dict[tuple[int, int, int], Task] = {}
+        if not self.varied:
             return
         if not self.gaps:
-            raise ConfigError("train_shift needs a layout with gaps (exp5.1, exp5.2, exp5.3, quick)")
+            raise ConfigError("train_shift and train_lift need a layout with gaps (exp5.1, exp5.2, exp5.3, quick)")
         aset = env.action_set
         for g in self.gaps:
             base = make_gap(env.config.layout, g)
-            for s in range(1, self.shift + 1):
-                try:
-                    task = shifted_task(base, -s)
-                    for i in range(task.structure.n_grounds):
-                        aset.support_type(task.structure, i)
-                except ValueError as exc:
-                    raise ConfigError(f"train_shift={self.shift}: gap {g} shifted by {s} cells cannot be played "
-                                      f"({exc}); lower train_shift") from None
-                self.tasks[(g, s)] = task
+            for s in range(self.shift + 1):
+                for h in self.lifts:
+                    if s == h == 0:
+                        continue
+                    try:
+                        task = lifted_task(shifted_task(base, -s), h)
+                        for i in range(task.structure.n_grounds):
+                            aset.support_type(task.structure, i)
+                    except ValueError as exc:
+                        what = " and ".join(x for x in (f"shifted by {s} cells" if s else "",
+                                                        f"lifted by {h} rows" if h else "") if x)
+                        knob = "train_shift" if not h else "train_lift"
+                        raise ConfigError(f"{knob}: gap {g} {what} cannot be played ({exc}); lower {knob}") from None
+                    self.tasks[(g, s, h)] = task
 
-    def draw(self, rng: np.random.Generator, gap: int) -> tuple[int, dict[str, Any]]:
-        """``(shift, reset options)`` of one training episode of ``gap``: the shift is drawn from
-        ``rng`` (nothing is drawn when ``shift`` is 0, so such runs keep their generator streams)."""
-        if not self.shift:
-            return 0, {"gap": gap}
-        s = int(rng.integers(self.shift + 1))
-        return s, ({"gap": gap} if s == 0 else {"task": self.tasks[(gap, s)]})
+    @property
+    def varied(self) -> bool:
+        """Whether the training tasks differ from the layout's own (a shift or a lift)."""
+        return bool(self.shift or self.lift)
+
+    def draw(self, rng: np.random.Generator, gap: int) -> tuple[dict[str, int], dict[str, Any]]:
+        """``(variant, reset options)`` of one training episode of ``gap``: the variant (``{"shift": s}``
+        and/or ``{"lift": h}``, for the episode logs; empty when the tasks are not varied) is drawn
+        from ``rng``, the shift first (nothing is drawn without variants, so such runs keep their
+        generator streams)."""
+        variant: dict[str, int] = {}
+        s = h = 0
+        if self.shift:
+            s = variant["shift"] = int(rng.integers(self.shift + 1))
+        if self.lift:
+            h = variant["lift"] = int(self.lifts[int(rng.integers(len(self.lifts)))])
+        return variant, ({"gap": gap} if s == h == 0 else {"task": self.tasks[(gap, s, h)]})
 
     def starts(self, gap: int) -> list[Task]:
-        """The empty tasks of ``gap``: unshifted first, then every shift."""
-        return [make_gap(self.layout, gap), *(self.tasks[(gap, s)] for s in range(1, self.shift + 1))]
+        """The empty tasks of ``gap``: the layout's first, then every variant."""
+        return [make_gap(self.layout, gap), *(t for (g, _, _), t in self.tasks.items() if g == gap)]
 
 
 @dataclass

@@ -356,7 +356,7 @@ class ExItTrainer(RunBase):
             if not self.train_gaps:
                 raise ConfigError(f"train_gaps={cfg.train_gaps[0]},{cfg.train_gaps[1]} is outside the layout's "
                                   f"gaps {self.gaps[0]}..{self.gaps[-1]}")
-        self.tasks = TrainingTasks(env, self.train_gaps, cfg.train_shift)
+        self.tasks = TrainingTasks(env, self.train_gaps, cfg.train_shift, cfg.train_lift)
         self.apprentices: list[ExpertIteration] = []
         for _ in range(self.n_agents):  # one per robot when decentralized
             learner = build_learner("exit", self.observer.codec, cfg.net, cfg.learner)
@@ -594,7 +594,7 @@ class ExItTrainer(RunBase):
         env = self.env
         gap = int(self.rng.choice(self.train_gaps))
         seed = int(self.rng.integers(2**31 - 1))
-        shift, options = self.tasks.draw(self.rng, gap)
+        variant, options = self.tasks.draw(self.rng, gap)
         states: list[tuple[BuildState, list[dict[str, np.ndarray]]]] = []
         ret = 0.0
         if isinstance(env, AssemblyParallelEnv):
@@ -632,7 +632,7 @@ class ExItTrainer(RunBase):
         self.ema[gap] = (1.0 - EMA_DECAY) * self.ema[gap] + EMA_DECAY * float(info["success"])
         row = {"episode": self.episode, "env_steps": self.env_steps, "updates": self.updates, "gap": gap,
                "return": ret, "length": len(states), "success": int(info["success"]), "event": info["event"],
-               **({"shift": shift} if self.tasks.shift else {}),
+               **variant,
                **{f"success_ema_gap{g}": v for g, v in self.ema.items()}, "wall_s": round(self.wall_s, 3)}
         self.recorder.row("episodes.csv", row)
         return states

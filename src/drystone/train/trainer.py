@@ -242,7 +242,7 @@ class Trainer(RunBase):
                 raise ConfigError(f"train_gaps={lo},{hi} is outside the layout's gaps "
                                   f"{self.gaps[0] if self.gaps else '-'}..{self.gaps[-1] if self.gaps else '-'}")
         self.tasks = TrainingTasks(self.env, self.train_gaps if self.train_gaps is not None else self.gaps,
-                                   cfg.train_shift)
+                                   cfg.train_shift, cfg.train_lift)
         n_agents = 1 if cfg.training == "central" else self.env.config.n_robots
         buffer_seeds = np.random.SeedSequence(buffer_seed).spawn(n_agents)
         self.agents = [_Agent(self._learner(), make_replay_buffer(cfg, self.observer.codec, _seed_from(buffer_seeds[i])))
@@ -262,7 +262,7 @@ class Trainer(RunBase):
         self.wall_offset = 0.0
         self.phase = "train"
         self.demos_pending = False
-        self._shift = 0  # the translation of the current training episode's task (train_shift)
+        self._variant: dict[str, int] = {}  # the current training episode's task variant (train_shift, train_lift)
         self._stop = False
         self._t0 = time.perf_counter()
         purge = int(resume["counters"]["env_steps"]) if resume else (0 if existing else None)
@@ -352,7 +352,7 @@ class Trainer(RunBase):
                     break
                 before = self.episode
                 if len(self.envs) == 1:
-                    seed, options, self._shift = self._next_start()
+                    seed, options, self._variant = self._next_start()
                     result = play_episode(
                         self.env, self._act, "explore", self.act_gen, observer=self.observer,
                         seed=seed, options=options, on_transition=self._store, on_step=self._train_step,
@@ -361,8 +361,8 @@ class Trainer(RunBase):
                 else:  # one episode in each environment, in lockstep (num_envs)
                     starts = [self._next_start() for _ in range(min(len(self.envs), self.cfg.episodes - self.episode))]
 
-                    def ended(k: int, r: EpisodeResult, starts: list[tuple[int, Any, int]] = starts) -> None:
-                        self._shift = starts[k][2]  # recorded in the order the episodes end
+                    def ended(k: int, r: EpisodeResult, starts: list[tuple[int, Any, dict[str, int]]] = starts) -> None:
+                        self._variant = starts[k][2]  # recorded in the order the episodes end
                         self._end_episode(r, callback)
 
                     play_episodes(self.envs, self._act_batch, "explore", self.act_gen, observer=self.observer,
@@ -376,15 +376,15 @@ class Trainer(RunBase):
             self.recorder.flush()
         return RunResult(status, self.episode, self.env_steps, self.updates, self.wall_s, path, self.last_eval)
 
-    def _next_start(self) -> tuple[int, dict[str, Any] | None, int]:
-        """``(seed, reset options, shift)`` of the next training episode, drawn from the run's generator."""
+    def _next_start(self) -> tuple[int, dict[str, Any] | None, dict[str, int]]:
+        """``(seed, reset options, task variant)`` of the next training episode, drawn from the run's generator."""
         seed = int(self.rng.integers(2**31 - 1))
-        if self.train_gaps is None and not self.tasks.shift:
-            return seed, None, 0  # the environment draws the gap
-        # a subset of the gaps (train_gaps) and/or translated tasks (train_shift)
+        if self.train_gaps is None and not self.tasks.varied:
+            return seed, None, {}  # the environment draws the gap
+        # a subset of the gaps (train_gaps) and/or translated or lifted tasks (train_shift, train_lift)
         gaps = self.tasks.gaps
-        shift, options = self.tasks.draw(self.rng, int(gaps[int(self.rng.integers(len(gaps)))]))
-        return seed, options, shift
+        variant, options = self.tasks.draw(self.rng, int(gaps[int(self.rng.integers(len(gaps)))]))
+        return seed, options, variant
 
     def _end_episode(self, result: EpisodeResult, callback: Callable[[Trainer], None] | None) -> None:
         self.episode += 1
@@ -460,8 +460,7 @@ class Trainer(RunBase):
             "gap": "" if r.gap is None else r.gap, "return": float(np.mean(r.returns)), "length": r.length,
             "success": int(r.success), "event": r.event,
         }
-        if self.tasks.shift:
-            row["shift"] = self._shift
+        row.update(self._variant)
         if len(r.returns) > 1:
             row.update({f"return_robot_{i}": v for i, v in enumerate(r.returns)})
         row.update({f"success_ema_gap{g}": v for g, v in self.ema.items()})
