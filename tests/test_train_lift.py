@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_envs import recipe_action  # (tests/ is on the path, as for the other tests' shared helpers)
 
 import drystone.envs as de
-from drystone.game.actions import Decoded
 from drystone.sim.lattice import SQRT3_2, cell_vertices
 from drystone.tasks.layouts import KNOWN_RECIPES, RandomGap, lifted_task, make_gap
 from drystone.train.config import ConfigError, TrainConfig
@@ -59,12 +59,8 @@ def test_lifting_both_grounds_is_a_translation_and_a_known_construction_still_su
     base = make_gap(env.config.layout, gap)
     task = lifted_task(lifted_task(base, 4), -4)
     env.reset(seed=0, options={"task": task})
-    for name, k, j, i in KNOWN_RECIPES[gap]:
-        st = env.state
-        sup = st.last_element
-        d = Decoded(st.robot, False, sup, env.action_set.support_type(st.structure, sup),
-                    env.config.blocks.index(name), j, i, k)
-        a = env.action_set.encode(st.structure, d)
+    for step in KNOWN_RECIPES[gap]:
+        a = recipe_action(env, *step)
         assert env.action_masks()[a]
         _, _, term, _, info = env.step(a)
     assert term and info["success"] and info["gap"] == gap
@@ -76,11 +72,8 @@ def test_a_ledge_start_is_not_bridged_by_the_flat_construction():
     env = de.AssemblyEnv(de.make_config("exp5.1"))
     env.reset(seed=0, options={"task": lifted_task(make_gap(env.config.layout, 3), 4)})
     info = {"success": False}
-    for name, k, j, i in KNOWN_RECIPES[3]:
-        st = env.state
-        d = Decoded(st.robot, False, st.last_element, env.action_set.support_type(st.structure, st.last_element),
-                    env.config.blocks.index(name), j, i, k)
-        a = env.action_set.encode(st.structure, d)
+    for step in KNOWN_RECIPES[3]:
+        a = recipe_action(env, *step)
         if not env.action_masks()[a]:
             break
         _, _, term, trunc, info = env.step(a)
