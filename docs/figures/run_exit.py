@@ -78,11 +78,16 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     ("exp5.3-exit", (0,), ("episodes=288", "train_gaps=1,12", "encoder=graph"), "gaps1-12-graph"),
     # ... or the training gaps also with the start ground raised into the air (a ledge) or the landing
     # ground raised (a plateau) by 2, 4 or 6 rows: gaps 1-12 then ask for the long descents and climbs
-    # that only gaps 14-19 need from the flat tasks (twice the episodes: seven variants of each gap)
-    ("exp5.3-exit", (0,), ("episodes=576", "train_gaps=1,12", "encoder=oi-local5", "train_lift=6"),
+    # that only gaps 14-19 need from the flat tasks (four times the episodes: seven variants of each gap;
+    # begun with 576 episodes and continued)
+    ("exp5.3-exit", (0,), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local5", "train_lift=6"),
      "gaps1-12-local5-lift6"),
-    ("exp5.3-exit", (0,), ("episodes=576", "train_gaps=1,12", "encoder=oi-local", "train_lift=6"),
+    ("exp5.3-exit", (0,), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local", "train_lift=6"),
      "gaps1-12-local-lift6"),
+    # ... with ledges and plateaus up to 8 rows (the height at which the planner's bridges of gaps 16-19
+    # begin their descent; the raised wide ground of gap 12 is then the ground type of gap 16)
+    ("exp5.3-exit", (0, 1), ("episodes=576", "train_gaps=1,12", "encoder=oi-local", "train_lift=8"),
+     "gaps1-12-local-lift8"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 
