@@ -90,6 +90,10 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
      "gaps1-12-local-lift8"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
+FIGURE_ROWS = ("exp5.1-exit", "exp5.2-exit", "exp5.2-exit-decentral", "exp5.3-exit", "exp5.3-exit+gaps1-12-local",
+               "exp5.3-exit+gaps1-12-local-lift8", "exp5.3-sac-cpu+demos-both-bc20-half")
+"""The rows the figure shows: each setup's learner, the best generalisation probes (trained on gaps 1-12) and
+SAC after cloning (the ``exp5.3-sac-demos`` preset); every row is in the tables."""
 
 
 def _one(preset: str, seed: int, overrides: tuple[str, ...], root: str, tag: str) -> tuple[str, str, float]:
@@ -132,7 +136,7 @@ def main() -> int:
         tmp.write_text(json.dumps(data, separators=(",", ":")) + "\n")
         os.replace(tmp, DATA)
     data = json.loads(DATA.read_text())
-    labels = sorted({r["label"] for r in data["runs"]})
+    labels = [lb for lb in FIGURE_ROWS if any(r["label"] == lb for r in data["runs"])]
     for p in draw(data, HERE, {FIGURE[0]: (FIGURE[1], labels)}, metrics_of=None):
         print(p)
     print(write_tables(data, HERE / "exit-tables.md"))

@@ -126,6 +126,16 @@ def thesis_groups(data: dict[str, Any]) -> dict[str, tuple[str, list[str]]]:
     }
 
 
+def figure_label(label: str) -> str:
+    """The short name of run label ``label`` on a figure: ``exp5.3-sac-cpu+demos-both`` → ``5.3 sac+both``
+    (the experiment kept, so that ``exp5.1-exit`` and ``exp5.3-exit`` stay two bars)."""
+    for prefix in ("exp5.1-", "exp5.2-", "exp5.3-"):
+        if label.startswith(prefix):
+            label = f"{prefix[3:6]} {label[len(prefix):]}"
+            break
+    return label.replace("-cpu", "").replace("+demos-", "+")
+
+
 def draw(data: dict[str, Any], out: Path, groups: dict[str, tuple[str, list[str]]] | None = None,
          metrics_of: str | None = "learning-exp53") -> list[Path]:
     """Draw the figures of ``data`` (:func:`condense`) into ``out``; returns their paths.
@@ -148,11 +158,8 @@ def draw(data: dict[str, Any], out: Path, groups: dict[str, tuple[str, list[str]
         if metrics_of not in groups:
             metrics_of = "success"
 
-    def short(label: str) -> str:
-        return label.removeprefix("exp5.1-").removeprefix("exp5.2-").removeprefix("exp5.3-").replace("-cpu", "").replace("+demos-", "+")
-
     for name, (title, labels) in groups.items():
-        results = {short(lb): counts([r for r in runs if r["label"] == lb], "greedy") for lb in labels
+        results = {figure_label(lb): counts([r for r in runs if r["label"] == lb], "greedy") for lb in labels
                    if any(r["label"] == lb for r in runs)}
         if results:
             made.append(plot_success_by_gap(results, out / f"{name}.png", title=title, size=(1000, 420)))
@@ -164,7 +171,7 @@ def draw(data: dict[str, Any], out: Path, groups: dict[str, tuple[str, list[str]
             for lb in labels:
                 cs = [c for r in runs if r["label"] == lb if (c := bucket_curves(r, bucket.lo, bucket.hi)) is not None]
                 if cs:
-                    per[short(lb)] = cs
+                    per[figure_label(lb)] = cs
             if per:
                 panels[f"training success, gaps {bucket.span}"] = per
         if panels:
@@ -181,7 +188,7 @@ def draw(data: dict[str, Any], out: Path, groups: dict[str, tuple[str, list[str]
         for lb in groups[metrics_of][1]:
             cs = [tuple(r["metrics"][metric]) for r in runs if r["label"] == lb and metric in r["metrics"]]
             if cs:
-                per[short(lb)] = cs
+                per[figure_label(lb)] = cs
         if per:
             panels[title] = per
     if panels:
@@ -235,4 +242,4 @@ def write_tables(data: dict[str, Any], path: Path) -> Path:
     return write_atomic(path, "\n".join(text) + "\n")
 
 
-__all__ = ["bucket_curves", "condense", "counts", "draw", "run_rates", "thesis_groups", "write_tables"]
+__all__ = ["bucket_curves", "condense", "counts", "draw", "figure_label", "run_rates", "thesis_groups", "write_tables"]

@@ -1,0 +1,36 @@
+"""Run labels on the learning figures: short, and distinct for every row of the experiment grids."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+from drystone.train.report import figure_label
+
+FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
+
+
+def _script(name: str):
+    spec = importlib.util.spec_from_file_location(name, FIGURES / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _grid_labels(module) -> list[str]:
+    return sorted({f"{p}+{t}" if t else p for p, _, _, t in module.GRID})
+
+
+def test_figure_labels_keep_the_experiment_and_shorten_the_rest():
+    assert figure_label("exp5.3-sac-cpu+demos-both-bc20-half") == "5.3 sac+both-bc20-half"
+    assert figure_label("exp5.1-exit") == "5.1 exit"
+    assert figure_label("quick-exit") == "quick-exit"
+
+
+def test_every_row_of_the_exit_grid_gets_its_own_bar():
+    module = _script("run_exit")
+    labels = _grid_labels(module)
+    assert {"exp5.1-exit", "exp5.2-exit", "exp5.3-exit"} <= set(labels)
+    assert len({figure_label(lb) for lb in labels}) == len(labels)
+    assert set(module.FIGURE_ROWS) <= set(labels)  # the figure's rows are rows of the grid
