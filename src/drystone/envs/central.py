@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from drystone.encoders.grid import grid_encoder
-from drystone.envs.core import EnvConfig
+from drystone.envs.core import EnvConfig, encode
 from drystone.envs.memo import ShallowMemo
 from drystone.game import ActionSet, BuildState, VerdictMemo, sequential_step, task_from_options
 from drystone.sim.physics import StaticsSolver
@@ -105,15 +105,14 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         """What the environment remembers of its episodes' first states (``ShallowMemo(-1)``: nothing)."""
 
     # ------------------------------------------------------------------ helpers
-    def _set_legal(self, terminal: bool) -> None:
+    def _legal_of(self, terminal: bool) -> np.ndarray:
         """The legal actions of ``self.state`` (none at a terminal state), once per step: the masks
         handed out are written from them, legality is checked against them."""
         assert self.state is not None
         st = self.state
-        self._legal = (
-            self._no_legal if terminal
-            else self.action_set.legal(st.structure, st.robot, st.task.start_ground, self.config.remove_colliding)
-        )
+        if terminal:
+            return self._no_legal
+        return self.action_set.legal(st.structure, st.robot, st.task.start_ground, self.config.remove_colliding)
 
     @property
     def _mask(self) -> np.ndarray:
@@ -124,15 +123,9 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
     def _enter(self, terminal: bool) -> dict[str, np.ndarray]:
         """Set the legal actions of the new ``self.state`` and return its observation dict (both from
         the memo for a state it remembers)."""
-        assert self.state is not None
-
-        def compute() -> tuple[np.ndarray, np.ndarray]:
-            assert self.state is not None
-            self._set_legal(terminal)
-            obs = self.encoder(self.state) if self.encoder is not None else np.zeros((0,), np.float32)
-            return obs, self._legal
-
-        obs, self._legal = self.memo.view(self.state, terminal, compute)
+        st = self.state
+        assert st is not None
+        obs, self._legal = self.memo.view(st, terminal, lambda: (encode(self.encoder, st), self._legal_of(terminal)))
         return {"observation": obs, "action_mask": self._mask}
 
     def _info(self, event: str = "reset", success: bool = False) -> dict[str, Any]:
@@ -155,8 +148,7 @@ class AssemblyEnv(gym.Env):  # type: ignore[type-arg]
         nodes).  ``state.structure`` carries the holds; ``state.robot`` is the robot to act."""
         mask = self.action_set.mask(state.structure, state.robot, state.task.start_ground,
                                     self.config.remove_colliding)
-        obs = self.encoder(state) if self.encoder is not None else np.zeros((0,), np.float32)
-        return {"observation": obs, "action_mask": mask}
+        return {"observation": encode(self.encoder, state), "action_mask": mask}
 
     def action_masks(self) -> np.ndarray:
         """The current mask as booleans (the sb3-contrib ``MaskablePPO`` convention)."""

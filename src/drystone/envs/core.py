@@ -1,4 +1,4 @@
-"""What both environments share: their configuration.
+"""What both environments share: their configuration and the encoding of a state.
 
 The rules themselves — the macro-action, success, illegal actions, the simultaneous round — are
 decided once in :mod:`drystone.game.rules` (STYLE.md §2); the environments add only what belongs to an
@@ -16,7 +16,11 @@ RL interface:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
+
+import numpy as np
 
 from drystone.encoders.registry import ENCODERS
 from drystone.game.actions import Mode
@@ -24,6 +28,9 @@ from drystone.sim.physics import Physics
 from drystone.sim.shapes import Shape, catalogue
 from drystone.tasks.layouts import Layout, RandomGap
 from drystone.tasks.rewards import ModularReward, RewardFn
+
+if TYPE_CHECKING:
+    from drystone.game.state import BuildState
 
 
 @dataclass(frozen=True)
@@ -91,3 +98,10 @@ class EnvConfig:
     def with_(self, **changes: object) -> EnvConfig:
         """A copy with some fields changed."""
         return replace(self, **changes)  # type: ignore[arg-type]
+
+
+def encode(encoder: Callable[[BuildState], np.ndarray] | None, state: BuildState) -> np.ndarray:
+    """The ``"observation"`` of ``state``: ``encoder(state)``, or an empty ``float32 [0]`` array for an
+    environment without one (``encoder="none"``: graph agents build their own input)."""
+    return encoder(state) if encoder is not None else np.zeros((0,), np.float32)
+

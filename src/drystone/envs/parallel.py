@@ -16,7 +16,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from drystone.encoders.grid import grid_encoder
-from drystone.envs.core import EnvConfig
+from drystone.envs.core import EnvConfig, encode
 from drystone.envs.memo import ShallowMemo
 from drystone.game import ActionSet, BuildState, VerdictMemo, simultaneous_round, task_from_options, to_action
 from drystone.game.rules import Round
@@ -128,17 +128,15 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
     def _robot(self, agent: str) -> int:
         return self.possible_agents.index(agent)
 
-    def _set_legal(self, terminal: bool) -> None:
+    def _legal_of(self, terminal: bool) -> np.ndarray:
         """The legal actions of ``self.state`` (none at a terminal state), once per round: every
         agent's mask is written from them and every agent's action is checked against them."""
         assert self.state is not None
         st = self.state
-        aset = self.action_set
+        if terminal:
+            return self._no_legal
         # the per-robot set has no robot dimension: one legal set serves every robot
-        self._legal = (
-            self._no_legal if terminal
-            else aset.legal(st.structure, 0, st.task.start_ground, self.config.remove_colliding)
-        )
+        return self.action_set.legal(st.structure, 0, st.task.start_ground, self.config.remove_colliding)
 
     def legal_actions(self, agent: str) -> np.ndarray:
         """``int64 [m]`` sorted flat indices of ``agent``'s current legal actions (read-only; the
@@ -149,15 +147,9 @@ class AssemblyParallelEnv(ParallelEnv[str, dict[str, np.ndarray], int]):
     def _enter(self, terminal: bool) -> dict[str, dict[str, np.ndarray]]:
         """Set the legal actions of the new ``self.state`` and return every agent's observation (both
         from the memo for a state it remembers)."""
-        assert self.state is not None
-
-        def compute() -> tuple[np.ndarray, np.ndarray]:
-            assert self.state is not None
-            self._set_legal(terminal)
-            grid = self.encoder(self.state) if self.encoder is not None else np.zeros((0,), np.float32)
-            return grid, self._legal
-
-        grid, self._legal = self.memo.view(self.state, terminal, compute)
+        st = self.state
+        assert st is not None
+        grid, self._legal = self.memo.view(st, terminal, lambda: (encode(self.encoder, st), self._legal_of(terminal)))
         mask_of = self.action_set.mask_of
         return {a: {"observation": grid, "action_mask": mask_of(self._legal)} for a in self.possible_agents}
 
