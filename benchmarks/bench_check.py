@@ -12,10 +12,11 @@ the same for the same seed (seed 0: 1000 files, 3827 blocks, 48 % unstable).
 
 Timed, each ``--repeats`` times (median and 90th percentile of the repeats):
   check     — all files in one process through the ``drystone check --json`` command function
-              (``cmd_check``, stdout to a null sink), after one untimed warm-up pass; also with
-              ``--no-failure-points`` where the tree has it;
-  cli       — one ``drystone check --json FILE...`` subprocess over all files (what a user waits for,
-              with the interpreter start and imports);
+              (``cmd_check``, stdout to a null sink), after one untimed warm-up pass, without
+              failure points (the default; ``--no-failure-points`` on trees that named them by
+              default) and with ``--failure-points``;
+  cli       — one ``drystone check --json FILE...`` subprocess over all files without failure
+              points (what a user waits for, with the interpreter start and imports);
   phases    — read + JSON decode, ``parse_structure``, ``build``, the stability LP (with forces),
               the failure points of the unstable structures (soft LP), each summed over all files;
   place     — ``Structure.place`` of the 30th block on a 29-block structure (per call, ms), as an
@@ -24,7 +25,7 @@ Timed, each ``--repeats`` times (median and 90th percentile of the repeats):
 
 ``--against SRC`` runs the same measurements on another source tree first (``PYTHONPATH=SRC``, e.g.
 ``git worktree add /tmp/base 8e46ce4`` and ``--against /tmp/base/src``) and prints both, with the ratio
-old/new; the verdicts of both trees are compared line by line.  ``--cpu`` times the in-process parts
+old/new; the verdicts of both trees (with failure points) are compared line by line.  ``--cpu`` times the in-process parts
 with the process's CPU time instead of the wall clock (steadier on a shared machine).
 
 Usage: python benchmarks/bench_check.py [--files 1000] [--repeats 5] [--seed 0] [--against SRC] [--cpu]
@@ -129,8 +130,11 @@ def generate(folder: Path, n_files: int, seed: int) -> tuple[list[str], dict[str
     }
 
 
-def _check_namespace(paths: list[str], no_failure_points: bool = False) -> argparse.Namespace:
-    return argparse.Namespace(files=paths, json=True, no_failure_points=no_failure_points)
+def _check_namespace(paths: list[str], failure_points: bool) -> argparse.Namespace:
+    # both spellings: this tree reads ``failure_points`` (off by default), older trees
+    # ``no_failure_points`` (failure points named by default)
+    return argparse.Namespace(files=paths, json=True, failure_points=failure_points,
+                              no_failure_points=not failure_points)
 
 
 def has_no_failure_points() -> bool:
@@ -140,7 +144,7 @@ def has_no_failure_points() -> bool:
     return "failure_points" in inspect.signature(fileio.verdict).parameters
 
 
-def time_check(paths: list[str], repeats: int, no_failure_points: bool = False) -> list[float]:
+def time_check(paths: list[str], repeats: int, failure_points: bool) -> list[float]:
     """Seconds of ``cmd_check`` over all files, per repeat (after one warm-up pass)."""
     from drystone.commands.check import cmd_check
 
@@ -148,7 +152,7 @@ def time_check(paths: list[str], repeats: int, no_failure_points: bool = False) 
     for r in range(repeats + 1):
         with open(os.devnull, "w") as null, contextlib.redirect_stdout(null):
             t0 = CLOCK()
-            cmd_check(_check_namespace(paths, no_failure_points))
+            cmd_check(_check_namespace(paths, failure_points))
             dt = CLOCK() - t0
         if r:
             out.append(dt)
@@ -162,17 +166,20 @@ def check_output(paths: list[str]) -> str:
 
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        cmd_check(_check_namespace(paths))
+        cmd_check(_check_namespace(paths, failure_points=True))
     return buf.getvalue().replace(str(Path(paths[0]).parent) + os.sep, "") if paths else ""
 
 
 def time_cli(paths: list[str], repeats: int) -> list[float]:
-    """Seconds of one ``python -m drystone check --json FILE...`` subprocess, per repeat."""
+    """Seconds of one ``python -m drystone check --json --no-failure-points FILE...`` subprocess (what a
+    user waits for by default since failure points are asked for; older trees named them unless
+    told not to), per repeat."""
+    flags = ["--no-failure-points"] if has_no_failure_points() else []
     out = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         subprocess.run(
-            [sys.executable, "-m", "drystone", "check", "--json", *paths],
+            [sys.executable, "-m", "drystone", "check", "--json", *flags, *paths],
             check=True, stdout=subprocess.DEVNULL, env=os.environ.copy(),
         )
         out.append(time.perf_counter() - t0)
@@ -251,9 +258,9 @@ def measure(files: int, repeats: int, seed: int, cli: bool) -> dict[str, Any]:
         paths, stats = generate(Path(tmp), files, seed)
         result: dict[str, Any] = {"stats": stats, "times": {}}
         times = result["times"]
-        times["check"] = time_check(paths, repeats)
+        times["check"] = time_check(paths, repeats, failure_points=True)
         if has_no_failure_points():
-            times["check_no_fp"] = time_check(paths, repeats, no_failure_points=True)
+            times["check_no_fp"] = time_check(paths, repeats, failure_points=False)
         if cli:
             times["cli"] = time_cli(paths, max(1, repeats // 2))
         times.update(time_phases(paths, max(1, repeats // 2)))
@@ -270,8 +277,8 @@ def _summary(v: list[float], scale: float) -> tuple[float, float]:
 
 
 ROWS: tuple[tuple[str, str, float], ...] = (
-    ("check", "check --json, 1 process (s)", 1.0),
-    ("check_no_fp", "  with --no-failure-points (s)", 1.0),
+    ("check_no_fp", "check --json, 1 process (s)", 1.0),
+    ("check", "  with --failure-points (s)", 1.0),
     ("cli", "drystone check subprocess (s)", 1.0),
     ("read+json", "  read + JSON (s)", 1.0),
     ("parse", "  parse_structure (s)", 1.0),

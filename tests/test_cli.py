@@ -62,8 +62,9 @@ def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
     return code, cap.out, cap.err
 
 
-def check_json(capsys: pytest.CaptureFixture[str], path: str | Path) -> dict[str, Any]:
-    code, out, err = run(capsys, str(path), "--json")
+def check_json(capsys: pytest.CaptureFixture[str], path: str | Path, *flags: str) -> dict[str, Any]:
+    """The one verdict of ``check PATH --json``, with failure points unless ``flags`` say otherwise."""
+    code, out, err = run(capsys, str(path), "--json", *(flags or ("--failure-points",)))
     assert code == 0, err
     assert err == ""
     lines = out.splitlines()
@@ -209,18 +210,18 @@ def test_files_with_the_same_text_are_solved_once_and_each_gets_its_verdict(caps
     text = (EXAMPLES / "cantilever-released.json").read_text()
     a, b = write(tmp_path, text, "a.json"), write(tmp_path, text, "b.json")
     other = str(EXAMPLES / "arch-hexagons-gap2.json")
-    code, out, err = run(capsys, a, other, b, a, "--json")
+    code, out, err = run(capsys, a, other, b, a, "--json", "--failure-points")
     assert code == 0 and err == ""
     lines = [json.loads(line) for line in out.splitlines()]
     assert [v["file"] for v in lines] == [a, other, b, a]
     assert len(calls) == 2  # one verdict per distinct text
-    alone = json.loads(run(capsys, b, "--json")[1])
+    alone = json.loads(run(capsys, b, "--json", "--failure-points")[1])
     for v in (lines[0], lines[2], lines[3]):
         assert {k: v[k] for k in VERDICT_KEYS} == alone
     assert lines[0]["stable"] is False and lines[0]["failure_points"]
     assert lines[1]["stable"] is True
     # the human-readable output repeats the verdict too
-    code, out, _ = run(capsys, a, b)
+    code, out, _ = run(capsys, a, b, "--failure-points")
     first, second = out.split(f"{b}:")
     assert first.startswith(f"{a}: UNSTABLE") and "failure:" in first
     assert first[len(a) + 1 :] == second  # the same lines under each name
@@ -438,7 +439,7 @@ def test_round_trip_keeps_pair_force_and_block_friction(tmp_path) -> None:
 def test_human_output(capsys) -> None:
     names = ["arch-hexagons-gap3-held.json", "cantilever-released.json", "colliding-pair.json"]
     paths = [str(EXAMPLES / n) for n in names]
-    code, out, err = run(capsys, *paths)
+    code, out, err = run(capsys, *paths, "--failure-points")
     assert code == 0 and err == ""
     lines = out.splitlines()
     assert lines[0] == f"{paths[0]}: stable, connected"
@@ -449,10 +450,30 @@ def test_human_output(capsys) -> None:
     assert not any(line.lstrip().startswith("{") for line in lines)
 
 
+def test_failure_points_are_asked_for(capsys, tmp_path) -> None:
+    """Without --failure-points an unstable verdict has "failure_points": null (the soft LP is not
+    solved) and the human-readable line says how to ask for them; the rest of the verdict is the same."""
+    released = str(EXAMPLES / "cantilever-released.json")
+    full = check_json(capsys, released)
+    short = check_json(capsys, released, "--no-failure-points")
+    assert full["failure_points"] and short["failure_points"] is None
+    assert check_json(capsys, released, "--json") == short  # the default
+    assert {**full, "failure_points": None} == short
+    stable = str(EXAMPLES / "arch-hexagons-gap2.json")
+    assert check_json(capsys, stable, "--json")["failure_points"] == []  # nothing to name
+    code, out, err = run(capsys, released)
+    assert code == 0 and err == ""
+    assert out.splitlines() == [f"{released}: UNSTABLE, connected",
+                                f"  (where it fails: drystone check --failure-points {released})"]
+    with pytest.raises(SystemExit) as exc:
+        main(["check", released, "--failure-points", "--no-failure-points"])
+    assert exc.value.code == 2 and "not allowed with argument" in capsys.readouterr().err
+
+
 def test_human_output_of_an_unstable_hold(capsys, tmp_path) -> None:
     doc = example("cantilever-held.json")
     doc["physics"]["robot_max_force"] = 1.0
-    code, out, _ = run(capsys, write(tmp_path, doc))
+    code, out, _ = run(capsys, write(tmp_path, doc), "--failure-points")
     assert code == 0
     assert ": UNSTABLE, connected\n  robot 0 holds block 1\n" in out
     assert "robot_force" in out

@@ -355,15 +355,15 @@ def test_custom_blocks_share_a_cached_shape_equal_to_make_shape() -> None:
 
 
 # ------------------------------------------------------------------------------------------------ CLI
-def test_no_failure_points_flag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_failure_points_flag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     hexagon = catalogue("hexagon")
     s = gap_layout(3).place(hexagon, (2, 1)).structure.place(hexagon, (9, 5)).structure  # floating: unstable
     path = tmp_path / "s.json"
     path.write_text(json.dumps(fileio.structure_to_dict(s)))
-    assert main(["check", str(path), "--json"]) == 0
+    assert main(["check", str(path), "--json", "--failure-points"]) == 0
     full = json.loads(capsys.readouterr().out)
     assert full["stable"] is False and full["failure_points"]
-    assert main(["check", str(path), "--json", "--no-failure-points"]) == 0
+    assert main(["check", str(path), "--json"]) == 0  # the default: no failure points
     short = json.loads(capsys.readouterr().out)
     assert short["failure_points"] is None
     assert {**full, "failure_points": None} == short

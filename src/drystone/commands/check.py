@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from typing import Any, TextIO
 
@@ -39,8 +40,8 @@ Verdict (--json prints one object per file; several files give JSON Lines with a
    "connected": bool | null,   (all grounds joined through blocks; corner contact counts)
    "robots": [{"robot": n, "block": i, "force": [fx, fy], "torque": m}, ...],
    "failure_points": [{"block": i, "point": [x, y], "kind": "tension|friction|robot_force|robot_torque|unsupported",
-                       "amount": a}, ...]}   (soft LP, only for an unstable structure;
-                                            null with --no-failure-points)
+                       "amount": a}, ...]}   (soft LP, only for an unstable structure
+                                            checked with --failure-points; null without it)
 
 Exit status: 0 when every file is well-formed (an unstable or colliding structure is a verdict,
 not an error); 2 when a file is malformed (bad JSON, unknown shape, cells that do not match the
@@ -103,6 +104,9 @@ def _human(name: str, v: dict[str, Any], out: TextIO, n_blocks: int) -> None:
                 f"  robot {r['robot']} holds block {r['block']}: force ({fx:.3f}, {fy:.3f}), "
                 f"torque {r['torque']:.3f}\n"
             )
+    if not v["stable"] and v["failure_points"] is None:
+        again = "-" if name == "<stdin>" else shlex.quote(name)
+        out.write(f"  (where it fails: drystone check --failure-points {again})\n")
     for f in v["failure_points"] or ():
         x, y = f["point"]
         out.write(f"  failure: block {f['block']} {f['kind']} at ({x:.3f}, {y:.3f}), {f['amount']:.3f}\n")
@@ -133,7 +137,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
     several = len(args.files) > 1
     status = 0
-    fp = not getattr(args, "no_failure_points", False)
+    fp = bool(getattr(args, "failure_points", False))
     # A verdict is a function of the file's text: files with the same text (episode logs repeat
     # states) are parsed, built and solved once.
     seen: dict[str, tuple[dict[str, Any], int]] = {}
@@ -180,10 +184,15 @@ def add_commands(subparsers: Any) -> None:
     )
     check.add_argument("files", nargs="+", metavar="FILE", help="drystone.structure/1 JSON files (- for standard input)")
     check.add_argument("--json", action="store_true", help="print the verdict as JSON (JSON Lines for several files)")
-    check.add_argument(
-        "--no-failure-points", action="store_true",
-        help="do not name the failure points of unstable structures (\"failure_points\": null); the soft LP "
-        "that finds them is about half the time of checking an unstable structure",
+    fp = check.add_mutually_exclusive_group()
+    fp.add_argument(
+        "--failure-points", action="store_true",
+        help="name where each unstable structure fails (the soft LP of the thesis, section 2.2.8: about half "
+        "the time of checking an unstable structure); without it \"failure_points\" is null for them",
+    )
+    fp.add_argument(
+        "--no-failure-points", action="store_false", dest="failure_points",
+        help="the default: no failure points (kept for scripts written when they were named by default)",
     )
     check.set_defaults(func=cmd_check)
 
