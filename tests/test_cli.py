@@ -315,6 +315,19 @@ def test_the_valid_doc_of_the_malformed_cases_is_well_formed(capsys, tmp_path) -
     assert v["robots"] == [{"robot": 0, "block": 1, "force": pytest.approx([0.0, 6.0], abs=1e-6), "torque": 0}]
 
 
+def test_a_checked_physics_object_does_not_let_a_wrong_type_through(capsys, tmp_path) -> None:
+    """Files of one setup share their physics object, whose validation is remembered: 2.0 robots (equal
+    to 2 in Python) stays malformed after a file with 2 robots, and 1 and 1.0 give the same verdict."""
+    assert check_json(capsys, write(tmp_path, valid_doc(), "a.json"))["stable"] is True
+    doc = valid_doc()
+    doc["physics"]["robots"] = 2.0
+    code, _, err = run(capsys, write(tmp_path, doc, "b.json"))
+    assert code == 2 and "physics.robots" in err
+    one, one_f = valid_doc(), valid_doc()
+    one["physics"]["friction"], one_f["physics"]["friction"] = 1, 1.0
+    assert check_json(capsys, write(tmp_path, one, "c.json")) == check_json(capsys, write(tmp_path, one_f, "d.json"))
+
+
 def test_missing_file(capsys, tmp_path) -> None:
     path = str(tmp_path / "nowhere.json")
     code, out, err = run(capsys, path, "--json")
