@@ -200,13 +200,13 @@ def test_files_with_the_same_text_are_solved_once_and_each_gets_its_verdict(caps
     from drystone.sim import fileio
 
     calls: list[int] = []
-    real = fileio.verdict
+    real = fileio.build
 
     def counting(spec, *a, **k):
         calls.append(len(spec.blocks))
         return real(spec, *a, **k)
 
-    monkeypatch.setattr(fileio, "verdict", counting)
+    monkeypatch.setattr(fileio, "build", counting)
     text = (EXAMPLES / "cantilever-released.json").read_text()
     a, b = write(tmp_path, text, "a.json"), write(tmp_path, text, "b.json")
     other = str(EXAMPLES / "arch-hexagons-gap2.json")

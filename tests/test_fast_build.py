@@ -479,3 +479,33 @@ def test_occupancy_view_is_the_occupancy_with_empty_guard_cells() -> None:
     assert (v[s.width :] == -1).all() and (v[:, s.height :] == -1).all()
     with pytest.raises(ValueError, match="extra must be in 0..2"):
         s.occupancy_view(3)
+
+
+@pytest.mark.parametrize("flags", [["--json"], ["--json", "--failure-points"], ["--failure-points"]])
+def test_two_thread_check_prints_what_one_thread_prints(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, flags: list[str]
+) -> None:
+    """With several files and two cores, ``check`` builds in one thread and solves in another, up to
+    ``_AHEAD`` files ahead: the same lines in the same order (stdout and stderr), the same exit status,
+    as the one-thread path — over more files than the window, with repeated texts and malformed files."""
+    from drystone.commands import check
+
+    paths = []
+    for seed in range(90):
+        s = random_file_structure(seed, int(np.random.default_rng(seed).integers(0, 16)))
+        path = tmp_path / f"{seed:03d}.json"
+        path.write_text(json.dumps(fileio.structure_to_dict(s)))
+        paths.append(str(path))
+    (tmp_path / "bad.json").write_text('{"format": "drystone.structure/1"')
+    paths[10:10] = [str(tmp_path / "bad.json"), paths[3], str(tmp_path / "missing.json")]
+    paths.append(paths[0])
+
+    def run(cores: int) -> tuple[int, str, str]:
+        monkeypatch.setattr(check, "_cores", lambda: cores)
+        code = main(["check", *flags, *paths])
+        out = capsys.readouterr()
+        return code, out.out, out.err
+
+    one, two = run(1), run(2)
+    assert one == two
+    assert one[0] == 2 and one[1].count("\n") >= 90

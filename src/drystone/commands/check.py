@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shlex
 import sys
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, TextIO
 
 CHECK_HELP = """\
@@ -129,50 +132,99 @@ def _episode_message(text: str, shown: str) -> str | None:
 _SEEN_MAX = 4096
 """Most distinct file texts whose verdicts one ``drystone check`` keeps for files with the same text."""
 
+_AHEAD = 64
+"""Most files read and built ahead of the one whose verdict is printed next (two threads)."""
+
+
+def _cores() -> int:
+    """CPU cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - platforms without affinity
+        return os.cpu_count() or 1
+
+
+class _Now:
+    """A finished value with the interface of a future (the one-thread path)."""
+
+    __slots__ = ("value",)
+
+    def __init__(self, value: Any) -> None:
+        self.value = value
+
+    def result(self) -> Any:
+        return self.value
+
 
 def cmd_check(args: argparse.Namespace) -> int:
     """``drystone check FILE...``: print each file's verdict; returns the exit status (0; 1 the solver
-    failed; 2 a file is malformed)."""
-    from drystone.sim.fileio import StructureFileError, loads_structure, verdict
+    failed; 2 a file is malformed).
+
+    With several files and more than one core, the files are read, parsed and built in this thread
+    while a second thread solves their LPs (HiGHS runs without the interpreter lock), at most
+    :data:`_AHEAD` files ahead; the output is the same, in the same order.
+    """
+    from drystone.sim.fileio import StructureFileError, build, judge, loads_structure
 
     several = len(args.files) > 1
-    status = 0
     fp = bool(getattr(args, "failure_points", False))
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="drystone-check") if several and _cores() > 1 else None
     # A verdict is a function of the file's text: files with the same text (episode logs repeat
     # states) are parsed, built and solved once.
-    seen: dict[str, tuple[dict[str, Any], int]] = {}
-    for name in args.files:
-        shown = "<stdin>" if name == "-" else name
-        text = ""
-        try:
-            text = read_text(name)
-            hit = seen.get(text)
-            if hit is None:
-                spec = loads_structure(text)
-        except (OSError, UnicodeDecodeError, StructureFileError) as exc:
-            msg = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-            if isinstance(exc, StructureFileError):
-                msg = _episode_message(text, shown) or msg
+    seen: dict[str, tuple[Any, int]] = {}
+    # what is still to print, in file order: (name, (verdict future, n_blocks)) or (name, error message)
+    queue: deque[tuple[str, tuple[Any, int] | str]] = deque()
+    status = 0
+
+    def emit() -> None:
+        nonlocal status
+        shown, item = queue.popleft()
+        if isinstance(item, str):
             status = 2
             if args.json and several:
-                print(json.dumps({"file": shown, "error": msg}))
+                print(json.dumps({"file": shown, "error": item}))
             else:
-                print(f"drystone check: {shown}: {msg}", file=sys.stderr)
-            continue
-        if hit is None:
-            hit = (verdict(spec, failure_points=fp), len(spec.blocks))
-            if len(seen) >= _SEEN_MAX:
-                del seen[next(iter(seen))]
-            seen[text] = hit
-        v, n_blocks = hit
+                print(f"drystone check: {shown}: {item}", file=sys.stderr)
+            return
+        v, n_blocks = item[0].result(), item[1]
         if "error" in v:
             status = max(status, 1)
         if args.json:
-            if several:
-                v = {"file": shown, **v}
-            print(json.dumps(v))
+            print(json.dumps({"file": shown, **v} if several else v))
         else:
             _human(shown, v, sys.stdout, n_blocks=n_blocks)
+
+    try:
+        for name in args.files:
+            shown = "<stdin>" if name == "-" else name
+            text = ""
+            try:
+                text = read_text(name)
+                hit = seen.get(text)
+                if hit is None:
+                    spec = loads_structure(text)
+            except (OSError, UnicodeDecodeError, StructureFileError) as exc:
+                msg = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+                if isinstance(exc, StructureFileError):
+                    msg = _episode_message(text, shown) or msg
+                queue.append((shown, msg))
+            else:
+                if hit is None:
+                    built = build(spec)
+                    job = (pool.submit(judge, built, None, fp) if pool is not None
+                           else _Now(judge(built, None, fp)))
+                    hit = (job, len(spec.blocks))
+                    if len(seen) >= _SEEN_MAX:
+                        del seen[next(iter(seen))]
+                    seen[text] = hit
+                queue.append((shown, hit))
+            while len(queue) > (_AHEAD if pool is not None else 0):
+                emit()
+        while queue:
+            emit()
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
     return status
 
 

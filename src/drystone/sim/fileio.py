@@ -396,7 +396,14 @@ def verdict(
     checking an unstable structure, is then not solved).
     A solver failure adds ``"error"`` and leaves ``stable`` null.
     """
-    built = build(spec)
+    return judge(build(spec), solver, failure_points)
+
+
+def judge(built: Built, solver: StaticsSolver | None = None, failure_points: bool = True) -> dict[str, Any]:
+    """The :func:`verdict` of a structure file already built (:func:`build`): the LPs and the verdict
+    object.  The structure is only read (its regions computed when first asked for), so one thread
+    may build the next file while another judges this one, each with its own ``solver`` (the
+    default: the calling thread's)."""
     out: dict[str, Any] = {
         "collision": built.collision,
         "out_of_bounds": built.out_of_bounds,
