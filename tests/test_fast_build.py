@@ -509,3 +509,36 @@ def test_two_thread_check_prints_what_one_thread_prints(
     one, two = run(1), run(2)
     assert one == two
     assert one[0] == 2 and one[1].count("\n") >= 90
+
+
+def test_an_interrupted_two_thread_check_stops_its_thread(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Ctrl-C while ``check`` builds file 20 of 40 (the LP thread may have files queued): exit status
+    130, the 19 files read before it are printed in order (their LPs are finished on the way out),
+    and no solver thread is left."""
+    import threading
+
+    from drystone.commands import check
+
+    monkeypatch.setattr(check, "_cores", lambda: 2)
+    paths = []
+    for seed in range(40):
+        path = tmp_path / f"{seed:03d}.json"
+        path.write_text(json.dumps(fileio.structure_to_dict(random_file_structure(seed, 6))))
+        paths.append(str(path))
+    real, calls = fileio.build, []
+
+    def interrupted(spec: fileio.StructureSpec) -> fileio.Built:
+        calls.append(1)
+        if len(calls) == 20:
+            raise KeyboardInterrupt
+        return real(spec)
+
+    monkeypatch.setattr(fileio, "build", interrupted)
+    assert main(["check", "--json", *paths]) == 130
+    out = capsys.readouterr()
+    assert "interrupted" in out.err
+    printed = [json.loads(line)["file"] for line in out.out.splitlines()]
+    assert printed == paths[:19]
+    assert not [t for t in threading.enumerate() if t.name.startswith("drystone-check")]

@@ -87,7 +87,7 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     # ... with ledges and plateaus up to 8 rows (the height at which the planner's bridges of gaps 16-19
     # begin their descent; the raised wide ground of gap 12 is then the ground type of gap 16)
     # (begun with 576 episodes and continued)
-    ("exp5.3-exit", (0, 1), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local", "train_lift=8"),
+    ("exp5.3-exit", (0, 1, 2), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local", "train_lift=8"),
      "gaps1-12-local-lift8"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")

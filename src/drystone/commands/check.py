@@ -155,6 +155,14 @@ class _Now:
     def result(self) -> Any:
         return self.value
 
+    def done(self) -> bool:
+        return True
+
+
+def _ready(item: tuple[Any, int] | str) -> bool:
+    """Whether a queued file's line can be printed now (an error, or a verdict already solved)."""
+    return isinstance(item, str) or bool(item[0].done())
+
 
 def cmd_check(args: argparse.Namespace) -> int:
     """``drystone check FILE...``: print each file's verdict; returns the exit status (0; 1 the solver
@@ -218,10 +226,17 @@ def cmd_check(args: argparse.Namespace) -> int:
                         del seen[next(iter(seen))]
                     seen[text] = hit
                 queue.append((shown, hit))
-            while len(queue) > (_AHEAD if pool is not None else 0):
+            # print what is ready (streaming, in order); wait only when the window is full
+            while queue and (len(queue) > _AHEAD or _ready(queue[0][1])):
                 emit()
         while queue:
             emit()
+    except KeyboardInterrupt:
+        # the files read before the interruption are printed, in order (their LPs are submitted and
+        # take milliseconds), before it is reported
+        while queue:
+            emit()
+        raise
     finally:
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
