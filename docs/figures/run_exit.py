@@ -86,7 +86,8 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
      "gaps1-12-local-lift6"),
     # ... with ledges and plateaus up to 8 rows (the height at which the planner's bridges of gaps 16-19
     # begin their descent; the raised wide ground of gap 12 is then the ground type of gap 16)
-    # (begun with 576 episodes and continued)
+    # (seeds 0 and 1 begun with 576 episodes and continued, seed 2 run to 1 152 at once: only the
+    # stopping point depends on ``episodes``)
     ("exp5.3-exit", (0, 1, 2), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local", "train_lift=8"),
      "gaps1-12-local-lift8"),
 ]
