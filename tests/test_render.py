@@ -534,3 +534,30 @@ def test_obstacles_are_drawn():
 
     x, y = pic.pixel(lattice.cell_centroids(np.array([[5, 3, 0]]))[0])
     assert tuple(rgb[int(y), int(x)]) != (255, 255, 255)
+
+
+def test_success_bars_keep_their_labels_apart_and_inside() -> None:
+    """Seven methods with long names per bucket: every method name lies inside the picture, no two
+    neighbours' names overlap, and no bucket name touches a method name or the title."""
+    from drystone.render.plots import success_by_gap_figure
+
+    names = [f"exp5.{k} exit+gaps1-12-local-lift{k}" for k in range(7)]
+    results = {m: {g: (g % 3, 3) for g in range(1, 20)} for m in names}
+    fig = success_by_gap_figure(results, size=(1000, 420), title="final greedy policy")
+    renderer = fig.canvas.get_renderer()
+    fig.canvas.draw()
+    ax, top = fig.axes[0], fig.axes[0].child_axes[0]
+    ticks = [t.get_window_extent(renderer) for t in ax.get_xticklabels() if t.get_text()]
+    buckets = [t.get_window_extent(renderer) for t in top.get_xticklabels() if t.get_text()]
+    title = ax.title.get_window_extent(renderer)
+    assert len(ticks) == 7 * 4 and len(buckets) == 4
+    assert all(b.x0 >= 0 and b.y0 >= 0 and b.x1 <= 1000 for b in ticks)
+    # neighbours: parallel slanted lines of text, their baselines a line height (1.2 em) apart
+    labels = [t for t in ax.get_xticklabels() if t.get_text()]
+    angle = np.radians(labels[0].get_rotation())
+    em = labels[0].get_fontsize() * fig.dpi / 72
+    xs = sorted(ax.transData.transform((x, 0))[0] for x in ax.get_xticks())
+    spacing = float(np.diff(xs).min())
+    assert spacing * np.sin(angle) >= 1.2 * em
+    for bb in buckets:
+        assert not any(bb.overlaps(t) for t in ticks) and not bb.overlaps(title)

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import matplotlib as mpl
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 from numpy.typing import ArrayLike
 
@@ -94,9 +96,22 @@ def plot_success_by_gap(
         size: pixels; ``dpi`` as for pictures.
 
     Each group is a bucket, each bar a method, and each bar is split into the gaps of the bucket
-    (colour = gap, legend at the right); a bucket without episodes shows "n/a".
+    (colour = gap, legend at the right); a bucket without episodes shows "n/a".  The buckets' names
+    are above the bars, the methods' below them (slanted when there are many, and the bars raised
+    until they fit).
     """
     _figure.format_of(path)
+    return _figure.save(success_by_gap_figure(results, buckets, size, dpi, title), path)
+
+
+def success_by_gap_figure(
+    results: Mapping[str, Counts],
+    buckets: Sequence[tuple[str, int, int]] = GAP_BUCKETS,
+    size: tuple[int, int] = (900, 420),
+    dpi: float = 100.0,
+    title: str = "",
+) -> Figure:
+    """The figure :func:`plot_success_by_gap` writes (drawn on an Agg canvas, not saved)."""
     fig = _figure.new_figure(size, dpi)
     ax = fig.add_axes((0.08, 0.2, 0.76, 0.7 if title else 0.75))
     labels = list(results)
@@ -122,16 +137,29 @@ def plot_success_by_gap(
                     x, part, width * 0.92, bottom=bottom, color=colour[g], edgecolor="white", linewidth=0.5
                 )
                 bottom += float(part)
-            ax.text(x, bottom + 0.01, f"{br.rate:.0%}", ha="center", va="bottom", fontsize=7)
-        ax.text(bi, -0.16, blabel, ha="center", va="top", fontsize=9, transform=ax.get_xaxis_transform())
+            ax.text(x, bottom + 0.01, f"{br.rate:.0%}", ha="center", va="bottom", fontsize=7 if n <= 5 else 6)
+    # the buckets' names above the bars (below them, the rotated method names of many bars would run
+    # into them)
+    top = ax.secondary_xaxis("top")
+    top.set_xticks(range(len(buckets)), [b[0] for b in buckets], fontsize=9)
+    top.tick_params(length=0)
+    top.spines["top"].set_visible(False)
     ax.set_xticks(ticks)
-    ax.set_xticklabels(ticklabels, fontsize=7, rotation=30 if n > 2 else 0, ha="right" if n > 2 else "center")
+    # slanted when there are many bars, steeper the narrower they are: neighbouring names are parallel
+    # lines whose baselines must be a line height (1.2 em) apart
+    spacing_px = ax.get_position().width * fig.bbox.width * width / len(buckets)
+    em_px = 7 * fig.dpi / 72
+    rotation = 0 if n <= 2 else next(
+        (a for a in (30, 45, 60) if spacing_px * np.sin(np.radians(a)) >= 1.2 * em_px), 90
+    )
+    ax.set_xticklabels(ticklabels, fontsize=7, rotation=rotation, ha="right" if rotation else "center",
+                       rotation_mode="anchor" if rotation else "default")
     ax.set_xlim(-0.5, len(buckets) - 0.5)
     ax.set_ylim(0.0, 1.08)
     ax.set_ylabel("success rate")
     ax.spines[["top", "right"]].set_visible(False)
     if title:
-        ax.set_title(title, fontsize=10)
+        ax.set_title(title, fontsize=10, pad=18)
     handles = [Patch(color=colour[g], label=f"gap {g}") for g in all_gaps]
     if handles:
         fig.legend(
@@ -141,7 +169,24 @@ def plot_success_by_gap(
             frameon=False,
             ncols=1 if len(handles) <= 12 else 2,
         )
-    return _figure.save(fig, path)
+    _fit_bottom(fig, ax)
+    return fig
+
+
+def _fit_bottom(fig: Figure, ax: Axes, pad_px: float = 6.0) -> None:
+    """Move the bottom of ``ax`` up (keeping its top) and its left edge right (keeping its right edge)
+    so that its x tick labels lie inside ``fig``, ``pad_px`` from the edges; margins already wide
+    enough are kept, and the axes never shrink below half their size."""
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+    boxes = [t.get_window_extent(renderer) for t in ax.get_xticklabels() if t.get_text()]
+    if not boxes:
+        return
+    x0, y0, w, h = ax.get_position().bounds
+    up = max(0.0, pad_px - min(b.y0 for b in boxes)) / fig.bbox.height
+    right = max(0.0, pad_px - min(b.x0 for b in boxes)) / fig.bbox.width
+    if up or right:
+        up, right = min(up, h * 0.5), min(right, w * 0.5)
+        ax.set_position((x0 + right, y0 + up, w - right, h - up))
 
 
 Curve = tuple[ArrayLike, ArrayLike]
