@@ -824,7 +824,7 @@ class Structure:
         mu = self.physics.friction if friction is None else friction
         mass = self.physics.density * shape.n_cells
         sx, sy = an.at.shift_x, an.at.shift_y
-        geo = an.at.columns[contact]  # [q, 38] (translated: a moment p × d gained shift × d)
+        geo = an.at.columns.take(contact, axis=0)  # [q, 38] (translated: a moment p × d gained shift × d)
         own = geo[:, 0:18].reshape(-1, 6, 3)
         frames = geo[:, 30:38]
         cx, cy = tab.centroid_xy
