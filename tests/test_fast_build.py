@@ -501,7 +501,7 @@ def test_two_thread_check_prints_what_one_thread_prints(
     paths.append(paths[0])
 
     def run(cores: int) -> tuple[int, str, str]:
-        monkeypatch.setattr(check, "_cores", lambda: cores)
+        monkeypatch.setattr(check, "available_cores", lambda: cores)
         code = main(["check", *flags, *paths])
         out = capsys.readouterr()
         return code, out.out, out.err
@@ -521,7 +521,7 @@ def test_an_interrupted_two_thread_check_stops_its_thread(
 
     from drystone.commands import check
 
-    monkeypatch.setattr(check, "_cores", lambda: 2)
+    monkeypatch.setattr(check, "available_cores", lambda: 2)
     paths = []
     for seed in range(40):
         path = tmp_path / f"{seed:03d}.json"

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shlex
 import sys
 from collections import deque
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any, TextIO
+
+from drystone.threads import available_cores
 
 CHECK_HELP = """\
 Check structure files: collision, bounds, static stability (the equilibrium LP) and connection.
@@ -136,32 +137,13 @@ _AHEAD = 64
 """Most files read and built ahead of the one whose verdict is printed next (two threads)."""
 
 
-def _cores() -> int:
-    """CPU cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):  # pragma: no cover - platforms without affinity
-        return os.cpu_count() or 1
+_Queued = tuple[Future[dict[str, Any]], int] | str
+"""A file waiting to be printed: its verdict (to come) and number of blocks, or its error message."""
 
 
-class _Now:
-    """A finished value with the interface of a future (the one-thread path)."""
-
-    __slots__ = ("value",)
-
-    def __init__(self, value: Any) -> None:
-        self.value = value
-
-    def result(self) -> Any:
-        return self.value
-
-    def done(self) -> bool:
-        return True
-
-
-def _ready(item: tuple[Any, int] | str) -> bool:
+def _ready(item: _Queued) -> bool:
     """Whether a queued file's line can be printed now (an error, or a verdict already solved)."""
-    return isinstance(item, str) or bool(item[0].done())
+    return isinstance(item, str) or item[0].done()
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -176,12 +158,11 @@ def cmd_check(args: argparse.Namespace) -> int:
 
     several = len(args.files) > 1
     fp = bool(getattr(args, "failure_points", False))
-    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="drystone-check") if several and _cores() > 1 else None
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="drystone-check") if several and available_cores() > 1 else None
     # A verdict is a function of the file's text: files with the same text (episode logs repeat
     # states) are parsed, built and solved once.
-    seen: dict[str, tuple[Any, int]] = {}
-    # what is still to print, in file order: (name, (verdict future, n_blocks)) or (name, error message)
-    queue: deque[tuple[str, tuple[Any, int] | str]] = deque()
+    seen: dict[str, _Queued] = {}
+    queue: deque[tuple[str, _Queued]] = deque()  # what is still to print, in file order
     status = 0
 
     def emit() -> None:
@@ -219,8 +200,12 @@ def cmd_check(args: argparse.Namespace) -> int:
             else:
                 if hit is None:
                     built = build(spec)
-                    job = (pool.submit(judge, built, None, fp) if pool is not None
-                           else _Now(judge(built, None, fp)))
+                    job: Future[dict[str, Any]]
+                    if pool is not None:
+                        job = pool.submit(judge, built, None, fp)
+                    else:  # one thread: solved now, handed on as a finished future
+                        job = Future()
+                        job.set_result(judge(built, None, fp))
                     hit = (job, len(spec.blocks))
                     if len(seen) >= _SEEN_MAX:
                         del seen[next(iter(seen))]

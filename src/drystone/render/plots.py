@@ -104,6 +104,10 @@ def plot_success_by_gap(
     return _figure.save(success_by_gap_figure(results, buckets, size, dpi, title), path)
 
 
+_NAME_SIZE = 7
+"""Font size (points) of the method names under the bars."""
+
+
 def success_by_gap_figure(
     results: Mapping[str, Counts],
     buckets: Sequence[tuple[str, int, int]] = GAP_BUCKETS,
@@ -148,11 +152,11 @@ def success_by_gap_figure(
     # slanted when there are many bars, steeper the narrower they are: neighbouring names are parallel
     # lines whose baselines must be a line height (1.2 em) apart
     spacing_px = ax.get_position().width * fig.bbox.width * width / len(buckets)
-    em_px = 7 * fig.dpi / 72
+    em_px = _NAME_SIZE * fig.dpi / 72
     rotation = 0 if n <= 2 else next(
         (a for a in (30, 45, 60) if spacing_px * np.sin(np.radians(a)) >= 1.2 * em_px), 90
     )
-    ax.set_xticklabels(ticklabels, fontsize=7, rotation=rotation, ha="right" if rotation else "center",
+    ax.set_xticklabels(ticklabels, fontsize=_NAME_SIZE, rotation=rotation, ha="right" if rotation else "center",
                        rotation_mode="anchor" if rotation else "default")
     ax.set_xlim(-0.5, len(buckets) - 0.5)
     ax.set_ylim(0.0, 1.08)
@@ -169,11 +173,11 @@ def success_by_gap_figure(
             frameon=False,
             ncols=1 if len(handles) <= 12 else 2,
         )
-    _fit_bottom(fig, ax)
+    _fit_labels(fig, ax)
     return fig
 
 
-def _fit_bottom(fig: Figure, ax: Axes, pad_px: float = 6.0) -> None:
+def _fit_labels(fig: Figure, ax: Axes, pad_px: float = 6.0) -> None:
     """Move the bottom of ``ax`` up (keeping its top) and its left edge right (keeping its right edge)
     so that its x tick labels lie inside ``fig``, ``pad_px`` from the edges; margins already wide
     enough are kept, and the axes never shrink below half their size."""

@@ -183,45 +183,11 @@ def _unknown(d: dict[str, Any], allowed: set[str], where: str) -> None:
         )
 
 
-_PHYSICS_SEEN: dict[tuple[object, ...], Physics] = {}
-"""Physics of already validated ``physics`` objects, keyed by :func:`_physics_key` (files of one
-setup repeat the same object; a ``Physics`` is immutable)."""
-
-
-def _physics_key(d: dict[str, Any]) -> tuple[object, ...] | None:
-    """A key that tells ``physics`` objects apart exactly as validation does: every value with its
-    type (``2`` and ``2.0`` are equal in Python but only one is a valid robot count); None when a
-    value is not a number or a list of numbers (validated, never cached)."""
-    key: list[object] = []
-    for k, v in d.items():
-        t = type(v)
-        if t is float or t is int:
-            key.append((k, t, v))
-        elif t is list:
-            key.append((k, list, *((type(a), a) for a in v)))
-        else:
-            return None
-    return tuple(key)
-
-
 def _physics(d: object) -> Physics:
     if d is None:
         return Physics()
     if not isinstance(d, dict):
         raise StructureFileError("'physics' must be an object")
-    key = _physics_key(d)
-    hit = None if key is None else _PHYSICS_SEEN.get(key)
-    if hit is not None:
-        return hit
-    physics = _physics_checked(d)
-    if key is not None:
-        if len(_PHYSICS_SEEN) >= 64:
-            _PHYSICS_SEEN.clear()
-        _PHYSICS_SEEN[key] = physics
-    return physics
-
-
-def _physics_checked(d: dict[str, Any]) -> Physics:
     _unknown(d, _PHYSICS_KEYS, "physics")
     kw: dict[str, Any] = {}
     for key in ("friction", "kernel", "density", "robot_max_torque"):
