@@ -543,13 +543,26 @@ def test_the_update_comparison_catches_a_swapped_target_critic():
     assert metrics > 1e-3 and state > 100 * STATE_TOLERANCE
 
 
-@pytest.mark.parametrize("block", ["parallel", "serial"])
+def _exact_sqrt(tensors):
+    """``torch._foreach_sqrt`` correctly rounded (through float64), as the compiled NAdam computes it."""
+    return [t.double().sqrt().float() for t in tensors]
+
+
+@pytest.mark.parametrize("block", ["parallel", "serial", "fused"])
 def test_blocked_nadam_equals_torch_nadam_and_shares_its_state_dict(block, monkeypatch):
+    """Block by block: torch's NAdam bit for bit.  Compiled (numba): torch's NAdam with a correctly
+    rounded square root bit for bit, and torch's own to a few ulp."""
     from drystone.agents import common
     from drystone.agents.common import BLOCK_ELEMENTS, SERIAL_BLOCK_ELEMENTS, BlockedNAdam
 
     size = BLOCK_ELEMENTS if block == "parallel" else SERIAL_BLOCK_ELEMENTS
     monkeypatch.setattr(common, "block_elements", lambda: size)
+    if block == "fused":
+        pytest.importorskip("numba", reason="the compiled NAdam needs numba (pip install -e '.[learn]')")
+        assert common.fused_nadam() is not None
+        monkeypatch.setattr(torch, "_foreach_sqrt", _exact_sqrt)   # what torch's NAdam calls
+    else:
+        monkeypatch.setattr(BlockedNAdam, "fused", False)
     shapes = [(3 * size // 64 + 5, 64), (7,), (4, 3, 3, 3), ()]
     for wd, decoupled in [(1e-4, False), (0.0, False), (1e-2, True)]:
         torch.manual_seed(0)
@@ -649,3 +662,19 @@ def test_configure_threads_before_and_after_importing_torch():
 
     with pytest.raises(ValueError, match=">= 1"):
         configure_threads(0)
+
+
+def test_compiled_nadam_step_counts_as_an_in_place_change():
+    """The compiled step writes through numpy; a backward through a graph that saved the old weights
+    must still fail as it does after torch's own in-place step."""
+    pytest.importorskip("numba", reason="the compiled NAdam needs numba (pip install -e '.[learn]')")
+    from drystone.agents.common import BlockedNAdam
+
+    w = nn.Parameter(torch.randn(8, 4))
+    loss = (w * w).sum()                        # saves w for the backward
+    w.grad = torch.ones_like(w)
+    before = w._version
+    BlockedNAdam([w], lr=1e-3).step()
+    assert w._version > before
+    with pytest.raises(RuntimeError, match="modified by an inplace operation"):
+        loss.backward()

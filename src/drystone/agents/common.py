@@ -10,6 +10,7 @@ from typing import Any, Literal, Protocol
 
 import torch
 from torch import Tensor, nn
+from torch.autograd.graph import increment_version
 
 from drystone.agents.codecs import Observations
 from drystone.agents.replay import TransitionBatch
@@ -116,23 +117,52 @@ def block_elements() -> int:
     return BLOCK_ELEMENTS if passive and torch.get_num_threads() > 1 else SERIAL_BLOCK_ELEMENTS
 
 
+_FUSED: list[Callable[..., None] | None] = []
+
+
+def fused_nadam() -> Callable[..., None] | None:
+    """:func:`drystone.agents.kernels.nadam_step`, or ``None`` where numba cannot be imported
+    (``DRYSTONE_FUSED_NADAM=0`` in the environment also says ``None``).  Imported on first use."""
+    if not _FUSED:
+        kernel: Callable[..., None] | None = None
+        if os.environ.get("DRYSTONE_FUSED_NADAM", "1") != "0":
+            try:
+                from drystone.agents.kernels import nadam_step
+            except ImportError:
+                pass
+            else:
+                kernel = nadam_step
+        _FUSED.append(kernel)
+    return _FUSED[0]
+
+
 class BlockedNAdam(torch.optim.NAdam):
-    """``torch.optim.NAdam`` with the elementwise update of large tensors done block by block.
+    """``torch.optim.NAdam`` with the elementwise update done in one compiled pass per tensor, or
+    block by block.
 
     The multi-tensor NAdam makes ten passes over every parameter (weight decay, both moments, the
     square root, its bias correction, two ``addcdiv``), each over the whole tensor; for the output
     layers of the grid networks (``64 512 × 64`` weights in exp 5.3, 16 MiB) every pass goes to memory.
-    This optimiser makes the same ten operations, in the same order and with the same scalars, on
-    blocks of one large contiguous tensor at a time (:func:`block_elements`), so that the later
-    passes read the cache; tensors up to one block (and non-contiguous ones) take torch's
-    multi-tensor path, operation by operation.  The same numbers as ``torch.optim.NAdam``, bit for
-    bit (a test compares them); about 1.8× faster on the large tensors.  Its ``state_dict`` is
-    ``NAdam``'s (``step``, ``mu_product``, ``exp_avg``, ``exp_avg_sq`` per parameter), so either loads
-    the other's.
+
+    - Where numba can be imported (:func:`fused_nadam`), every contiguous parameter takes one pass of
+      :func:`drystone.agents.kernels.nadam_step`: the same operations and roundings as ATen's, with a
+      correctly rounded square root (torch's is within one ulp of it), about 3 ms instead of 17 ms
+      for that output layer.
+    - Otherwise (or with ``fused = False``) the same ten operations as torch, in the same order and
+      with the same scalars, run on blocks of one large contiguous tensor at a time
+      (:func:`block_elements`), so that the later passes read the cache — bit for bit torch's result,
+      about 1.8× faster on the large tensors; tensors up to one block take torch's multi-tensor path.
+
+    Non-contiguous tensors (a channels-last gradient) take torch's multi-tensor path.  Its
+    ``state_dict`` is ``NAdam``'s (``step``, ``mu_product``, ``exp_avg``, ``exp_avg_sq`` per
+    parameter), so either loads the other's.
 
     Groups with ``maximize``, ``capturable``, ``differentiable`` or a tensor learning rate, and
     parameters off the CPU, not float32 or with sparse gradients, take ``torch.optim.NAdam.step``.
     """
+
+    fused: bool | None = None
+    """``None``: the compiled pass where numba is there; ``False``: never (the torch operations)."""
 
     @torch.no_grad()
     def step(self, closure: Callable[[], float] | None = None) -> float | None:  # type: ignore[override]
@@ -144,9 +174,18 @@ class BlockedNAdam(torch.optim.NAdam):
             with torch.enable_grad():
                 loss = closure()
         block = block_elements()
+        fused = fused_nadam() if self.fused is not False else None
         for group in self.param_groups:
             params = [p for p in group["params"] if p.grad is not None]
             scalars = [self._advance(p, group) for p in params]
+            if fused is not None:      # contiguous tensors: one compiled pass each
+                rest = []
+                for p, sc in zip(params, scalars):
+                    if self._flat(p):
+                        self._fused(fused, p, sc, group)
+                    else:
+                        rest.append((p, sc))
+                params, scalars = [p for p, _ in rest], [sc for _, sc in rest]
             # small tensors: one multi-tensor pass each (as torch); large ones block by block
             large = [p.numel() > block and self._flat(p) for p in params]
             small = [i for i, is_large in enumerate(large) if not is_large]
@@ -190,6 +229,23 @@ class BlockedNAdam(torch.optim.NAdam):
         mp = float(mu_product)
         return ((1 - beta2**step) ** 0.5, (lr * (1.0 - mu) / (1.0 - mp)) * -1,
                 (lr * mu_next / (1.0 - mp * mu_next)) * -1)
+
+    def _fused(self, kernel: Callable[..., None], p: Tensor, scalars: tuple[float, float, float],
+               group: dict[str, Any]) -> None:
+        """The step of one contiguous parameter in one compiled pass (:mod:`drystone.agents.kernels`)."""
+        beta1, beta2 = group["betas"]
+        lr, wd = group["lr"], group["weight_decay"]
+        if group["decoupled_weight_decay"] and wd != 0:
+            p.mul_(1 - lr * wd)
+            wd = 0.0
+        state = self.state[p]
+        arrays = [t.detach().view(-1).numpy() for t in (p, p.grad, state["exp_avg"], state["exp_avg_sq"])]  # type: ignore[union-attr]
+        kernel(*arrays, weight_decay=wd, beta1=beta1, beta2=beta2, eps=group["eps"],
+               bias_correction_sqrt=scalars[0], step_grad=scalars[1], step_avg=scalars[2])
+        # written through numpy: count the in-place change as torch's own operations would, so that a
+        # backward through a graph that saved the old values still raises
+        for t in (p, state["exp_avg"], state["exp_avg_sq"]):
+            increment_version(t)
 
     def _multi_tensor(self, params: list[Tensor], scalars: list[tuple[float, float, float]],
                       group: dict[str, Any]) -> None:
