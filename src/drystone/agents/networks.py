@@ -200,14 +200,13 @@ class _GatheredLinear(torch.autograd.Function):
             if g_mean is None:
                 grad_w = h.new_zeros((n, width))
             else:  # d(W̄ h)/dW: the same row (Σ_b g_b h_b) / n everywhere
-                # (copy_ from the expanded row: ``expand(...).contiguous()`` took 10 ms, this 0.6 ms)
-                grad_w = h.new_empty((n, width)).copy_((g_mean.reshape(-1) @ h / n).expand(n, width))
+                grad_w = (g_mean.reshape(-1) @ h / n).expand(n, width).contiguous()
             grad_w.index_put_(index, (g.unsqueeze(-1) * h.unsqueeze(1)).reshape(-1, width), accumulate=True)
         if need_b:
             if g_mean is None:
                 grad_b = h.new_zeros(n)
             else:
-                grad_b = h.new_empty(n).copy_((g_mean.sum() / n).expand(n))
+                grad_b = (g_mean.sum() / n).expand(n).contiguous()
             grad_b.index_put_(index, g.reshape(-1), accumulate=True)
         return grad_h, grad_w, grad_b, None, None
 
