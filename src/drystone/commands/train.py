@@ -40,6 +40,10 @@ seeded from (--seed, gap), so a gap's numbers do not depend on the other gaps ev
   drystone eval runs/quick-sac-seed0
   drystone eval runs/exp5.3-sac-cpu-seed0 --ray --episodes 100      (one Ray task per gap, same numbers)
   drystone eval CHECKPOINT --ray --address auto                    (on a running Ray cluster)
+  drystone eval runs/A-seed0 runs/A-seed1 runs/A-seed2             (an ensemble: the mean of their policies)
+
+Several checkpoints are evaluated as one policy that acts by the mean of their probabilities (runs of
+one environment and encoder, e.g. one preset with different seeds; docs/algorithms.md, "Ensembles").
 
 --ray needs pip install 'drystone[ray]'; every Ray node must read the checkpoint at the same path.
 """
@@ -83,7 +87,8 @@ def add_commands(subparsers: Any) -> None:
 
     ev = subparsers.add_parser("eval", help="evaluate a training checkpoint per gap",
                                description=EVAL_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ev.add_argument("checkpoint", metavar="CHECKPOINT", help="a checkpoint.pt (or the run directory holding it)")
+    ev.add_argument("checkpoint", metavar="CHECKPOINT", nargs="+",
+                    help="a checkpoint.pt (or the run directory holding it); several: their ensemble")
     ev.add_argument("--episodes", type=int, default=10, metavar="N",
                     help="stochastic-policy episodes per gap (default 10)")
     ev.add_argument("--seed", type=int, default=0, help="seed of the stochastic policy (default 0)")
@@ -236,13 +241,15 @@ def cmd_eval(args: argparse.Namespace) -> int:
     """``drystone eval``: evaluate a checkpoint per gap and print the table (or JSON); exit 0, or 2 errors."""
     if (status := _needs_torch("eval")) is not None:
         return status
-    from drystone.train.checkpoints import CHECKPOINT_NAME, load_policy
+    from drystone.train.checkpoints import CHECKPOINT_NAME, load_ensemble
     from drystone.train.config import ConfigError
     from drystone.train.evaluation import bucket_rates
 
-    path = Path(args.checkpoint)
-    if path.is_dir():
-        path = path / CHECKPOINT_NAME
+    paths = [Path(c) / CHECKPOINT_NAME if Path(c).is_dir() else Path(c) for c in args.checkpoint]
+    path = paths[0]
+    ensemble = len(paths) > 1
+    if ensemble and args.ray:
+        return _error("eval", "an ensemble of checkpoints runs without --ray (one process)")
     if args.episodes < 0:
         return _error("eval", f"--episodes must be >= 0, got {args.episodes}")
     want: list[int] | None = None
@@ -254,7 +261,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         except ValueError:
             return _error("eval", f"--gaps {args.gaps!r}: write N, LO-HI or a comma-separated list (e.g. 1-4,7)")
     try:
-        policy = load_policy(path)
+        policy = load_ensemble(paths)
     except (ConfigError, FileNotFoundError) as exc:
         return _error("eval", str(exc))
     except ImportError as exc:
@@ -298,7 +305,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
                 return _error("eval", f"--record {args.record}: {problem}")
         try:
             env = perturbed_env(policy.env, perturbation)
-            sink = episode_recorder(env, perturbation, Path(path).parent.name or "agent",
+            sink = episode_recorder(env, perturbation, "ensemble" if ensemble else Path(path).parent.name or "agent",
                                     ("all" if args.record_all else "failures") if args.record else "none",
                                     Path(args.record) if args.record else None, recorded)
         except ValueError as exc:
@@ -307,6 +314,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
                                     {"greedy": greedy_n, "stochastic": args.episodes}, args.seed,
                                     perturbation=perturbation if perturbed else None, on_episode=sink)
     report: dict[str, Any] = {"checkpoint": str(path), "preset": policy.cfg.preset, "episode": policy.episode}
+    if ensemble:
+        report["ensemble"] = [str(p) for p in paths]
     if perturbed:
         report["perturbation"] = perturbation.to_meta()
     if args.record:
@@ -325,7 +334,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
         sys.stdout.write(json.dumps(report) + "\n")
         return 0
     out = sys.stdout
-    out.write(f"{path}: preset {policy.cfg.preset}, after {policy.episode} episodes"
+    name = f"ensemble of {len(paths)} ({', '.join(map(str, paths))})" if ensemble else str(path)
+    out.write(f"{name}: preset {policy.cfg.preset}, after {policy.episode} episodes"
               + (f"; perturbed: {perturbation.label()}" if perturbed else "") + "\n")
     policies = [p for p in ("greedy", "stochastic") if p in report]
     out.write("gap   " + "  ".join(f"{p:>10} {'return':>7}" for p in policies) + "\n")

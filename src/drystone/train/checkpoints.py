@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import io
 from dataclasses import dataclass
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -101,4 +102,44 @@ def load_policy(path: Path | str) -> Policy:
     return Policy(cfg, env, observer, learners, eval_gaps(env), int(payload["counters"]["episode"]))
 
 
-__all__ = ["CHECKPOINT_FORMAT", "CHECKPOINT_NAME", "Policy", "load_checkpoint", "load_policy", "save_checkpoint"]
+ENVIRONMENT_KEYS = ("setup", "encoder", "training", "gaps", "max_blocks", "timeout_is_failure", "reward")
+"""The configuration entries that make a run's evaluation environment and observations: the members
+of an ensemble (:func:`load_ensemble`) must agree on all of them."""
+
+
+def load_ensemble(paths: Sequence[Path | str]) -> Policy:
+    """The checkpoints' policies acting as one (:class:`~drystone.agents.ensemble.EnsembleLearner`:
+    the mean of their probabilities, per robot), with the first one's configuration and environment.
+
+    ``episode`` is the smallest member's.  One path gives that checkpoint's own policy.
+
+    Raises:
+        FileNotFoundError, ConfigError: as :func:`load_checkpoint`; ``ConfigError`` also when two
+            members differ in an entry of :data:`ENVIRONMENT_KEYS` or in their number of robots.
+    """
+    if not paths:
+        raise ConfigError("an ensemble needs at least one checkpoint")
+    policies = [load_policy(p) for p in paths]
+    if len(policies) == 1:
+        return policies[0]
+    from drystone.agents.ensemble import EnsembleLearner
+
+    first = policies[0]
+    for path, other in zip(paths[1:], policies[1:]):
+        for key in ENVIRONMENT_KEYS:
+            if getattr(other.cfg, key) != getattr(first.cfg, key):
+                raise ConfigError(
+                    f"{path}: {key} = {getattr(other.cfg, key)!r} where {paths[0]} has "
+                    f"{getattr(first.cfg, key)!r}; an ensemble's runs must share the environment and encoder")
+        if len(other.learners) != len(first.learners):
+            raise ConfigError(f"{path}: {len(other.learners)} learner(s) where {paths[0]} has "
+                              f"{len(first.learners)}; an ensemble's runs must train the same robots")
+    learners: list[Learner] = [
+        EnsembleLearner([p.learners[k] for p in policies])  # type: ignore[misc]
+        for k in range(len(first.learners))
+    ]
+    return Policy(first.cfg, first.env, first.observer, learners, first.gaps, min(p.episode for p in policies))
+
+
+__all__ = ["CHECKPOINT_FORMAT", "CHECKPOINT_NAME", "ENVIRONMENT_KEYS", "Policy", "load_checkpoint", "load_ensemble",
+           "load_policy", "save_checkpoint"]
