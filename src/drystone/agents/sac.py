@@ -27,8 +27,8 @@ grouped convolution, :func:`~drystone.agents.networks.forward_many`) over the no
 (a terminal one's value is ``α⁺ H_t`` whatever the networks say), so are ``g_1(s), g_2(s)`` for the
 losses (one backward of ``l_{g_1} + l_{g_2}``: each critic's parameters get only their own loss's
 gradient) and again after the critic step; the optimisers are :class:`~drystone.agents.common.BlockedNAdam`
-(NAdam, cache-blocked); both targets are soft-updated in one multi-tensor call; the metrics are read in
-one conversion at the end.
+(NAdam in one compiled pass per tensor, or cache-blocked without numba); both targets are
+soft-updated in one multi-tensor call; the metrics are read in one conversion at the end.
 """
 
 from __future__ import annotations
