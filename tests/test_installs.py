@@ -20,11 +20,11 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 pytest.importorskip("torch")
 
-OPTIONAL = ("torch", "torch_geometric", "tensorboard", "tqdm", "ray")
+OPTIONAL = ("torch", "torch_geometric", "tensorboard", "tqdm", "ray", "numba")
 INSTALLS: dict[str, set[str]] = {
     # the packages each documented install brings, of the optional ones
     "core": set(),
-    "learn": {"torch", "tensorboard", "tqdm"},
+    "learn": {"torch", "tensorboard", "tqdm", "numba"},
     "ray": {"torch", "ray"},
 }
 
@@ -110,7 +110,8 @@ def test_the_learn_install_names_the_graph_extra(fresh: Path) -> None:
 
 
 def test_the_ray_install_evaluates_and_trains_a_cnn_learner(fresh: Path, cnn_run: Path) -> None:
-    # docs/scale.md: `pip install -e '.[ray]'` alone (no torch_geometric, TensorBoard or tqdm)
+    # docs/scale.md: `pip install -e '.[ray]'` alone (no torch_geometric, TensorBoard, tqdm or numba: the
+    # optimiser's torch path)
     run = _run("ray", fresh, "eval", str(cnn_run), "--episodes", "1")
     assert run.returncode == 0, run.stderr
     run = _run("ray", fresh, "train", "--preset", "quick-sac", "--set", "episodes=3", "--set", "eval_every=0",
