@@ -4,6 +4,7 @@ the protocol."""
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 from collections.abc import Callable, Iterator
 from typing import Any, Literal, Protocol
@@ -117,23 +118,17 @@ def block_elements() -> int:
     return BLOCK_ELEMENTS if passive and torch.get_num_threads() > 1 else SERIAL_BLOCK_ELEMENTS
 
 
-_FUSED: list[Callable[..., None] | None] = []
-
-
+@functools.cache
 def fused_nadam() -> Callable[..., None] | None:
     """:func:`drystone.agents.kernels.nadam_step`, or ``None`` where numba cannot be imported
     (``DRYSTONE_FUSED_NADAM=0`` in the environment also says ``None``).  Imported on first use."""
-    if not _FUSED:
-        kernel: Callable[..., None] | None = None
-        if os.environ.get("DRYSTONE_FUSED_NADAM", "1") != "0":
-            try:
-                from drystone.agents.kernels import nadam_step
-            except ImportError:
-                pass
-            else:
-                kernel = nadam_step
-        _FUSED.append(kernel)
-    return _FUSED[0]
+    if os.environ.get("DRYSTONE_FUSED_NADAM", "1") == "0":
+        return None
+    try:
+        from drystone.agents.kernels import nadam_step
+    except ImportError:
+        return None
+    return nadam_step
 
 
 class BlockedNAdam(torch.optim.NAdam):
@@ -161,8 +156,8 @@ class BlockedNAdam(torch.optim.NAdam):
     parameters off the CPU, not float32 or with sparse gradients, take ``torch.optim.NAdam.step``.
     """
 
-    fused: bool | None = None
-    """``None``: the compiled pass where numba is there; ``False``: never (the torch operations)."""
+    fused: bool = True
+    """The compiled pass where numba is there (``False``: never, the torch operations)."""
 
     @torch.no_grad()
     def step(self, closure: Callable[[], float] | None = None) -> float | None:  # type: ignore[override]
@@ -174,7 +169,7 @@ class BlockedNAdam(torch.optim.NAdam):
             with torch.enable_grad():
                 loss = closure()
         block = block_elements()
-        fused = fused_nadam() if self.fused is not False else None
+        fused = fused_nadam() if self.fused else None
         for group in self.param_groups:
             params = [p for p in group["params"] if p.grad is not None]
             scalars = [self._advance(p, group) for p in params]

@@ -115,7 +115,7 @@ def load_ensemble(paths: Sequence[Path | str]) -> Policy:
 
     Raises:
         FileNotFoundError, ConfigError: as :func:`load_checkpoint`; ``ConfigError`` also when two
-            members differ in an entry of :data:`ENVIRONMENT_KEYS` or in their number of robots.
+            members differ in an entry of :data:`ENVIRONMENT_KEYS` (which fix the number of robots too).
     """
     if not paths:
         raise ConfigError("an ensemble needs at least one checkpoint")
@@ -131,9 +131,6 @@ def load_ensemble(paths: Sequence[Path | str]) -> Policy:
                 raise ConfigError(
                     f"{path}: {key} = {getattr(other.cfg, key)!r} where {paths[0]} has "
                     f"{getattr(first.cfg, key)!r}; an ensemble's runs must share the environment and encoder")
-        if len(other.learners) != len(first.learners):
-            raise ConfigError(f"{path}: {len(other.learners)} learner(s) where {paths[0]} has "
-                              f"{len(first.learners)}; an ensemble's runs must train the same robots")
     learners: list[Learner] = [
         EnsembleLearner([p.learners[k] for p in policies])  # type: ignore[misc]
         for k in range(len(first.learners))
