@@ -105,3 +105,34 @@ def test_eval_of_several_checkpoints_is_their_ensemble(two_runs: list[Path], tmp
     assert main(["eval", str(two_runs[0]), str(tmp_path / "other")]) == 2
     err = capsys.readouterr().err
     assert "max_blocks = 5" in err and "share the environment" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_decentralized_ensemble_averages_each_robots_policies(tmp_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    from drystone.cli import main
+    from drystone.train.checkpoints import load_ensemble, load_policy
+    from drystone.train.presets import get_preset
+    from drystone.train.runs import make_trainer
+
+    runs = []
+    for seed in (0, 1):
+        cfg = get_preset("quick-exit").with_overrides([f"seed={seed}", "training=decentral", "episodes=4",
+                                                       "exit_rollouts=2", "exit_updates=5", "eval_every=0",
+                                                       "threads=1"])
+        tr = make_trainer(cfg, tmp_path / f"seed{seed}", tensorboard=False)
+        tr.run()
+        tr.close()
+        runs.append(tmp_path / f"seed{seed}")
+    ens = load_ensemble(runs)
+    alone = [load_policy(r) for r in runs]
+    assert len(ens.learners) == len(alone[0].learners) == 2  # one per robot
+    for k, robot in enumerate(ens.learners):
+        assert isinstance(robot, EnsembleLearner) and len(robot.members) == 2
+        for member, policy in zip(robot.members, alone):  # robot k's members are the runs' robot k
+            own = policy.learners[k].state_dict()["actor"]
+            assert all(torch.equal(v, own[n]) for n, v in member.state_dict()["actor"].items())
+    assert not all(torch.equal(a, b) for a, b in zip(ens.learners[0].members[0].actor.parameters(),
+                                                     ens.learners[1].members[0].actor.parameters()))
+    assert main(["eval", *map(str, runs), "--episodes", "1", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert len(report["ensemble"]) == 2 and set(report["greedy"]["success_rate"]) == {"1", "2"}

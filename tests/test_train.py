@@ -179,6 +179,31 @@ def test_reward_weights_are_saved_and_restored_on_resume(tmp_path):
     assert TrainConfig.from_dict(old).reward == TrainConfig().reward
 
 
+@pytest.mark.parametrize("override, key", [("encoder=oi-tip", "encoder"), ("channels=8", "net.channels"),
+                                           ("algo=a2c", "algo"), ("setup=exp5.3", "setup")])
+def test_resume_refuses_what_would_change_the_networks_and_leaves_the_run_untouched(tmp_path, override, key):
+    run_straight(tiny("quick-sac", "episodes=2", "eval_every=0"), tmp_path)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+    with pytest.raises(ConfigError, match=rf"keeps its {key} .*checkpoint.*asked for.*drop that --set") as err:
+        Trainer.resume(tmp_path, [override, "episodes=3"], tensorboard=False)
+    assert "\n" not in str(err.value)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == before
+    Trainer.resume(tmp_path, ["episodes=3", "lr=0.001"], tensorboard=False).close()  # the rest may change
+
+
+def test_a_checkpoint_whose_config_no_longer_fits_its_networks_is_a_one_line_error(tmp_path):
+    from drystone.train.checkpoints import load_policy, save_checkpoint
+
+    run_straight(tiny("quick-sac", "episodes=1", "eval_every=0"), tmp_path)
+    load_policy(tmp_path)  # as saved: loads
+    payload = load_checkpoint(tmp_path)
+    payload["config"]["net"]["channels"] = 6  # a hand-edited checkpoint
+    save_checkpoint(tmp_path / "edited.pt", payload)
+    with pytest.raises(ConfigError, match=r"edited\.pt: the saved networks do not fit .*size mismatch") as err:
+        load_policy(tmp_path / "edited.pt")
+    assert "\n" not in str(err.value)
+
+
 # ------------------------------------------------------------------ encoders
 class Occupancy:
     """A tiny grid encoder: 1 where a cell (r = 0, r = 1) holds a ground or a block."""

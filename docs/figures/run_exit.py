@@ -9,7 +9,8 @@ the finished ones); ``--jobs`` trials run at once, one torch thread each.  At th
 condensed into ``exit-data.json`` (committed: a clean clone redraws without the runs), the per-bucket
 table ``exit-tables.md`` and the figure ``learning-exit.png`` (stacked success bars per gap bucket, as
 the thesis's Fig. 25/31).  With ``--only ROW`` only that row's results are replaced in
-``exit-data.json``; the other rows keep theirs.  The generalisation row trains on gaps 1–12 only (``train_gaps``) and is
+``exit-data.json``; the other rows keep theirs; with ``--only ROW --seeds 3,4`` only those seeds of the row are run
+and replaced, its other seeds keep theirs.  The generalisation row trains on gaps 1–12 only (``train_gaps``) and is
 evaluated, like every row, on every gap of its task.
 """
 
@@ -86,9 +87,9 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
      "gaps1-12-local-lift6"),
     # ... with ledges and plateaus up to 8 rows (the height at which the planner's bridges of gaps 16-19
     # begin their descent; the raised wide ground of gap 12 is then the ground type of gap 16)
-    # (seeds 0 and 1 begun with 576 episodes and continued, seed 2 run to 1 152 at once: only the
-    # stopping point depends on ``episodes``)
-    ("exp5.3-exit", (0, 1, 2), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local", "train_lift=8"),
+    # (seeds 0 and 1 begun with 576 episodes and continued, seeds 2-4 run to 1 152 at once: only the
+    # stopping point depends on ``episodes``; seeds 3 and 4 added at issue 12's stop 29)
+    ("exp5.3-exit", (0, 1, 2, 3, 4), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local", "train_lift=8"),
      "gaps1-12-local-lift8"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
@@ -114,13 +115,29 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=2, help="trials at once (default 2)")
     ap.add_argument("--root", default="runs/exit")
     ap.add_argument("--only", metavar="LABEL", help="only the trials of one row (PRESET or PRESET+TAG)")
+    ap.add_argument("--seeds", metavar="S,S", help="with --only: only these seeds of the row (comma-separated); "
+                    "its other seeds keep their committed results")
     ap.add_argument("--report-only", action="store_true", help="redraw from exit-data.json, train nothing")
     args = ap.parse_args()
     from drystone.train.report import condense, draw, write_tables
 
+    only_seeds: set[int] | None = None
+    if args.seeds is not None:
+        if args.only is None:
+            ap.error("--seeds needs --only ROW (the row whose seeds to run)")
+        try:
+            only_seeds = {int(x) for x in args.seeds.split(",") if x.strip()}
+        except ValueError:
+            ap.error(f"--seeds takes comma-separated integers, e.g. 3,4; got {args.seeds!r}")
+    labels = {f"{p}+{t}" if t else p for p, _, _, t in GRID}
+    if args.only is not None and args.only not in labels:
+        ap.error(f"--only {args.only!r} is not a row of GRID; the rows: {', '.join(sorted(labels))}")
     if not args.report_only:
         todo = [(p, s, o, args.root, t) for p, seeds, o, t in GRID for s in seeds
-                if args.only is None or (f"{p}+{t}" if t else p) == args.only]
+                if (args.only is None or (f"{p}+{t}" if t else p) == args.only)
+                and (only_seeds is None or s in only_seeds)]
+        if not todo:
+            ap.error(f"row {args.only!r} has none of the seeds {args.seeds}")
         t0 = time.perf_counter()
         with ProcessPoolExecutor(args.jobs, mp_context=get_context("spawn")) as pool:
             futures = [pool.submit(_one, *j) for j in todo]
@@ -131,9 +148,12 @@ def main() -> int:
         data = condense(Path(args.root))
         if args.only is not None and DATA.exists():
             # one row rerun: the other rows keep their committed results (their runs need not be here)
+            # (with --seeds, only those seeds of the row)
+            def rerun(r: dict) -> bool:
+                return r["label"] == args.only and (only_seeds is None or r["seed"] in only_seeds)
+
             old = json.loads(DATA.read_text())
-            data["runs"] = [r for r in old["runs"] if r["label"] != args.only] + [
-                r for r in data["runs"] if r["label"] == args.only]
+            data["runs"] = [r for r in old["runs"] if not rerun(r)] + [r for r in data["runs"] if rerun(r)]
         tmp = DATA.with_suffix(".json.tmp")
         tmp.write_text(json.dumps(data, separators=(",", ":")) + "\n")
         os.replace(tmp, DATA)

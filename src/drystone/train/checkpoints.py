@@ -87,7 +87,9 @@ def load_policy(path: Path | str) -> Policy:
     """The learners of a checkpoint with a fresh environment of its configuration (for evaluation).
 
     Raises:
-        FileNotFoundError, ConfigError: as :func:`load_checkpoint`.
+        FileNotFoundError, ConfigError: as :func:`load_checkpoint`; ``ConfigError`` also when the saved
+            networks do not fit the ones the saved configuration builds (an edited checkpoint, or an
+            encoder registered with another shape since the run).
     """
     payload = load_checkpoint(path)
     cfg = TrainConfig.from_dict(payload["config"])
@@ -97,7 +99,14 @@ def load_policy(path: Path | str) -> Policy:
     learners: list[Learner] = []
     for st in payload["agents"]:
         learner = build_learner(cfg.algo, observer.codec, cfg.net, cfg.learner).to(cfg.torch_device())
-        learner.load_state_dict(st["learner"])
+        try:
+            learner.load_state_dict(st["learner"])
+        except (RuntimeError, KeyError, ValueError) as exc:
+            # torch's message: a header line, then one line per mismatched tensor
+            lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+            detail = lines[1] if len(lines) > 1 else (lines[0] if lines else type(exc).__name__)
+            raise ConfigError(f"{path}: the saved networks do not fit the networks its configuration makes "
+                              f"({detail}); was its config or an encoder it uses changed since it was trained?") from exc
         learners.append(learner)
     return Policy(cfg, env, observer, learners, eval_gaps(env), int(payload["counters"]["episode"]))
 

@@ -31,7 +31,7 @@ import math
 import random
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Literal
 
@@ -95,6 +95,11 @@ def _seed_from(seq: np.random.SeedSequence) -> int:
     return int(seq.generate_state(1, dtype=np.uint64)[0] % (2**63 - 1))
 
 
+RESUME_FIXED_KEYS = ("setup", "algo", "encoder", "training", "max_blocks", "net")
+"""Configuration entries a resumed run cannot change (``drystone train --resume --set KEY=...``): they
+make the game and the networks' shapes, so the checkpoint's networks would not fit the new ones."""
+
+
 class RunBase:
     """What every training loop shares (:class:`Trainer`, :class:`drystone.train.exit.ExItTrainer`): the
     budget, the stop request, the wall clock over resumptions, resuming from a run directory and the
@@ -129,8 +134,23 @@ class RunBase:
     @classmethod
     def from_payload(cls, out_dir: Path | str, payload: dict[str, Any],
                      overrides: tuple[str, ...] | list[str] = (), tensorboard: bool = True) -> Any:
-        """:meth:`resume` from a checkpoint payload already loaded (:func:`load_checkpoint`)."""
-        cfg = TrainConfig.from_dict(payload["config"]).with_overrides(overrides)
+        """:meth:`resume` from a checkpoint payload already loaded (:func:`load_checkpoint`).
+
+        Raises:
+            ConfigError: as :meth:`resume`; also when an override changes an entry of
+                :data:`RESUME_FIXED_KEYS` (the networks' shapes and the game: the saved networks could
+                not be loaded into the new ones), naming the entry and both values.
+        """
+        saved = TrainConfig.from_dict(payload["config"])
+        cfg = saved.with_overrides(overrides)
+        for key in RESUME_FIXED_KEYS:
+            before, after = getattr(saved, key), getattr(cfg, key)
+            if before != after:
+                if key == "net":
+                    changed = [f.name for f in fields(before) if getattr(before, f.name) != getattr(after, f.name)]
+                    key, before, after = f"net.{changed[0]}", getattr(before, changed[0]), getattr(after, changed[0])
+                raise ConfigError(f"a resumed run keeps its {key} ({before!r} in the checkpoint, {after!r} "
+                                  f"asked for): drop that --set, or train a new run in another --out")
         return cls(cfg, out_dir, tensorboard=tensorboard, resume=payload)
 
     @property
@@ -581,4 +601,4 @@ class Trainer(RunBase):
         return path
 
 
-__all__ = ["EMA_DECAY", "LOG_FILES", "RunBase", "RunResult", "Trainer"]
+__all__ = ["EMA_DECAY", "LOG_FILES", "RESUME_FIXED_KEYS", "RunBase", "RunResult", "Trainer"]
