@@ -53,6 +53,46 @@ def test_losses_by_hand() -> None:
     assert torch.equal(after[1], before[1])  # no policy target, no gradient
 
 
+def test_weight_averaging_keeps_a_warmed_up_moving_average_that_acts_outside_acting_live() -> None:
+    torch.manual_seed(0)
+    actor, value = torch.nn.Linear(3, 4), torch.nn.Linear(3, 1)
+
+    class Net(torch.nn.Module):
+        def __init__(self, lin: torch.nn.Linear, squeeze: bool) -> None:
+            super().__init__()
+            self.lin, self.squeeze = lin, squeeze
+
+        def forward(self, obs: Observations) -> torch.Tensor:
+            out = self.lin(obs.inputs)
+            return out.squeeze(-1) if self.squeeze else out
+
+    learner = ExpertIteration(Net(actor, False), Net(value, True), LearnerConfig(weight_decay=0.0, lr=0.05),
+                              average=0.9)
+    obs = Observations(torch.randn(5, 3), torch.ones(5, 4, dtype=torch.bool), None)
+    batch = ExItBatch(obs, torch.tensor([0, 1, 2, 3, 0]), torch.tensor([1.0, 0.0, 1.0, 1.0, 0.0]))
+    expect = actor.weight.detach().clone()
+    for t in range(30):  # θ̄ ← θ̄ + (1 − d_t)(θ − θ̄), d_t = min(0.9, (1 + t)/(10 + t))
+        learner.update(batch)
+        d = min(0.9, (1 + t) / (10 + t))
+        expect = expect + (1 - d) * (actor.weight.detach() - expect)
+    avg_actor = learner.averaged[0]
+    assert torch.allclose(avg_actor.lin.weight, expect, atol=1e-6)
+    assert not torch.allclose(avg_actor.lin.weight, actor.weight, atol=1e-3)  # it lags the trained weights
+    assert learner.acting_actor is avg_actor
+    averaged_p = learner.probabilities(obs)
+    assert torch.allclose(averaged_p, torch.softmax(avg_actor(obs), -1))
+    with learner.acting_live():
+        assert learner.acting_actor is learner.actor
+        assert torch.allclose(learner.probabilities(obs), torch.softmax(learner.actor(obs), -1))
+    # the state (decay, steps, averaged networks) round-trips into a learner built without averaging
+    other = ExpertIteration(Net(torch.nn.Linear(3, 4), False), Net(torch.nn.Linear(3, 1), True), LearnerConfig())
+    other.load_state_dict(learner.state_dict())
+    assert other.average == 0.9 and other.average_steps == 30
+    assert torch.equal(other.probabilities(obs), averaged_p)
+    with pytest.raises(ValueError, match=r"\[0, 1\)"):
+        learner.set_average(1.0)
+
+
 def test_non_finite_loss_stops_with_a_clear_error() -> None:
     learner = ExpertIteration(_Fixed(torch.tensor([[float("nan"), 0.0]])), _Fixed(torch.zeros(1)), LearnerConfig())
     obs = Observations(torch.zeros(1, 1), torch.ones(1, 2, dtype=torch.bool), None)
@@ -126,7 +166,9 @@ def test_bad_values_are_one_line_errors() -> None:
     for item, word in [("exit_label_budget=0", "exit_label_budget"), ("exit_label_algo=nope", "exit_label_algo"),
                        ("demos=bc", "demos=none"),
                        ("exit_rollouts=0", "exit_rollouts"), ("seed=-1", "seed"), ("lr=nan", "lr"),
-                       ("lr=inf", "lr"), ("exit_explore=1.5", "exit_explore"), ("exit_explore=nan", "exit_explore")]:
+                       ("lr=inf", "lr"), ("exit_explore=1.5", "exit_explore"), ("exit_explore=nan", "exit_explore"),
+                       ("exit_average=1", "exit_average"), ("exit_average=-0.1", "exit_average"),
+                       ("exit_average=nan", "exit_average")]:
         with pytest.raises(ConfigError, match=word):
             base.with_overrides([item])
 
@@ -148,11 +190,11 @@ def test_exploration_replaces_the_apprentices_action_with_a_uniform_legal_one(tm
             assert tr.rng.bit_generator.state == before
 
 
-@pytest.mark.parametrize("training", ["central", "decentral"])
-def test_resume_continues_like_an_uninterrupted_run(tmp_path, training) -> None:
+@pytest.mark.parametrize("training, extra", [("central", ()), ("decentral", ()), ("central", ("exit_average=0.9",))])
+def test_resume_continues_like_an_uninterrupted_run(tmp_path, training, extra) -> None:
     cfg = get_preset("quick-exit").with_overrides(["episodes=24", "eval_every=8", "exit_rollouts=4",
                                                    "exit_updates=10", "checkpoint_every=4", "threads=1",
-                                                   f"training={training}"])
+                                                   f"training={training}", *extra])
     whole = make_trainer(cfg, tmp_path / "whole", tensorboard=False)
     whole.run()
     whole.close()
@@ -174,6 +216,47 @@ def test_resume_continues_like_an_uninterrupted_run(tmp_path, training) -> None:
         rows = [{k: v for k, v in r.items() if k not in drop} for r in read_csv(tmp_path / "whole" / name)]
         rows2 = [{k: v for k, v in r.items() if k not in drop} for r in read_csv(tmp_path / "part" / name)]
         assert rows == rows2, name
+
+
+def test_weight_averaging_leaves_training_as_it_was_and_is_what_is_evaluated_and_saved(tmp_path) -> None:
+    from drystone.train.checkpoints import load_policy
+    from drystone.train.exit import LIVE_POLICY
+
+    runs = {}
+    for avg in (0.0, 0.9):
+        cfg = get_preset("quick-exit").with_overrides(["episodes=8", "exit_rollouts=4", "exit_updates=10",
+                                                       "eval_every=4", "threads=1", f"exit_average={avg}"])
+        tr = make_trainer(cfg, tmp_path / f"a{avg}", tensorboard=False)
+        tr.run()
+        tr.close()
+        runs[avg] = tmp_path / f"a{avg}"
+    timing = ("wall_s", "iteration_s", "rollout_s", "label_s", "fit_s", "plan_s")
+    for name in ("episodes.csv", "train.csv"):  # the same rollouts, labels and fits
+        plain, averaged = ([{k: v for k, v in r.items() if k not in timing} for r in read_csv(runs[a] / name)]
+                           for a in (0.0, 0.9))
+        assert plain == averaged, name
+    evals = {a: read_csv(runs[a] / "eval.csv") for a in runs}
+    assert {r["policy"] for r in evals[0.0]} == {"greedy", "stochastic"}
+    assert {r["policy"] for r in evals[0.9]} == {"greedy", "stochastic", LIVE_POLICY}
+    # the live networks' greedy evaluation is the plain run's greedy one
+    key = ("episode", "gaps", "success_rate", "mean_length")
+    live = [tuple(r[k] for k in key) for r in evals[0.9] if r["policy"] == LIVE_POLICY]
+    assert live == [tuple(r[k] for k in key) for r in evals[0.0] if r["policy"] == "greedy"]
+    # drystone eval's policy is the average
+    pol = load_policy(runs[0.9])
+    learner = pol.learners[0]
+    assert learner.averaged is not None and learner.acting_actor is learner.averaged[0]
+    obs, _ = pol.env.reset(seed=0, options={"gap": 2})
+    batch = pol.observer.codec.collate([pol.observer.observe(obs, pol.env.state)])
+    with torch.no_grad():
+        learner.averaged[0].eval()
+        p = torch.softmax(learner.averaged[0](batch).masked_fill(~batch.mask, -torch.inf), -1)
+    assert torch.allclose(learner.probabilities(batch), p * batch.mask, atol=1e-6)
+    assert not torch.allclose(learner.probabilities(batch), load_policy(runs[0.0]).learners[0].probabilities(batch))
+    # a resumed run may turn averaging off: the saved average is dropped
+    again = resume_trainer(runs[0.9], ["exit_average=0", "episodes=12"], tensorboard=False)
+    assert again.learner.averaged is None
+    again.close()
 
 
 @pytest.mark.slow

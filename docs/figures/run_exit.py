@@ -87,10 +87,16 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
      "gaps1-12-local-lift6"),
     # ... with ledges and plateaus up to 8 rows (the height at which the planner's bridges of gaps 16-19
     # begin their descent; the raised wide ground of gap 12 is then the ground type of gap 16)
-    # (seeds 0 and 1 begun with 576 episodes and continued, seeds 2-4 run to 1 152 at once: only the
-    # stopping point depends on ``episodes``; seeds 3 and 4 added at issue 12's stop 29)
-    ("exp5.3-exit", (0, 1, 2, 3, 4), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local", "train_lift=8"),
+    # (seeds 0 and 1 begun with 576 episodes and continued, seed 2 run to 1 152 at once: only the
+    # stopping point depends on ``episodes``; seeds 3 and 4, run with ``drystone train`` at stop 28, are
+    # the live-greedy rows of the next one)
+    ("exp5.3-exit", (0, 1, 2), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local", "train_lift=8"),
      "gaps1-12-local-lift8"),
+    # ... the same runs with weight averaging (an average over about the last 1 000 updates is evaluated;
+    # the rollouts play the trained networks, so training is that of the row above, whose greedy
+    # evaluation each evaluation also records as ``live-greedy``)
+    ("exp5.3-exit", (3, 4), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local", "train_lift=8",
+                             "exit_average=0.999"), "gaps1-12-local-lift8-avg"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 FIGURE_ROWS = ("exp5.1-exit", "exp5.2-exit", "exp5.2-exit-decentral", "exp5.3-exit", "exp5.3-exit+gaps1-12-local",

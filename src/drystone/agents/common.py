@@ -84,6 +84,13 @@ def module_device(module: nn.Module) -> torch.device:
     return torch.device("cpu")
 
 
+def acting_actor(learner: Any) -> nn.Module:
+    """The actor network a learner acts with: ``learner.acting_actor`` where it has one (expert
+    iteration with weight averaging: the averaged actor), else ``learner.actor``."""
+    net = getattr(learner, "acting_actor", None)
+    return net if isinstance(net, nn.Module) else learner.actor
+
+
 def frozen_copy(module: nn.Module) -> nn.Module:
     """A deep copy in eval mode without gradients (a target network)."""
     import copy
@@ -320,6 +327,7 @@ __all__ = [
     "ActMode",
     "BlockedNAdam",
     "Learner",
+    "acting_actor",
     "block_elements",
     "clip_and_norm",
     "evaluating",

@@ -22,7 +22,7 @@ import torch
 from torch import Tensor, nn
 
 from drystone.agents.codecs import Observations
-from drystone.agents.common import ActMode, evaluating, module_device
+from drystone.agents.common import ActMode, acting_actor, evaluating, module_device
 from drystone.agents.distributions import MaskedCategorical
 from drystone.agents.replay import TransitionBatch
 
@@ -52,8 +52,9 @@ class EnsembleLearner:
         mask = obs.mask.cpu()
         total: Tensor | None = None
         for m in self.members:
-            with evaluating(m.actor):
-                logits = m.actor(obs.to(module_device(m.actor))).cpu()
+            actor = acting_actor(m)
+            with evaluating(actor):
+                logits = actor(obs.to(module_device(actor))).cpu()
             p = MaskedCategorical(logits, mask).probs
             total = p if total is None else total + p
         assert total is not None

@@ -86,7 +86,7 @@ class PolicyGuide:
         import torch
 
         from drystone.agents.codecs import GraphArrays
-        from drystone.agents.common import evaluating, module_device
+        from drystone.agents.common import acting_actor, evaluating, module_device
 
         p = self.policy
         state = BuildState(structure, self.task, robot, steps=structure.n_blocks)
@@ -100,12 +100,12 @@ class PolicyGuide:
         batch = p.observer.codec.collate([obs])
         learner = p.learners[0]
         # SAC and A2C learners are modules; expert iteration's is not (its actor and value are)
+        actor = acting_actor(learner)  # (expert iteration with weight averaging: the averaged actor)
         modules = [learner] if isinstance(learner, torch.nn.Module) else [
-            m for m in (getattr(learner, "actor", None), getattr(learner, "value", None))
-            if isinstance(m, torch.nn.Module)]
+            m for m in (actor, getattr(learner, "value", None)) if isinstance(m, torch.nn.Module)]
         with torch.no_grad(), evaluating(*modules):
-            batch = batch.to(module_device(learner.actor))
-            logits = learner.actor(batch)[0].float().cpu()
+            batch = batch.to(module_device(actor))
+            logits = actor(batch)[0].float().cpu()
             valid = batch.mask[0].cpu()
             logits = torch.where(valid, logits / self.temperature, torch.full_like(logits, -torch.inf))
             probs = torch.softmax(logits, dim=-1)

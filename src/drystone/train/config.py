@@ -117,6 +117,12 @@ class TrainConfig:
         exit_explore: expert iteration: in the apprentice's rollouts, each action is with this
             probability a uniformly drawn legal one instead of a draw from the policy (DAgger-style: the
             planner then labels states off the apprentice's own path too; 0: the policy alone).
+        exit_average: expert iteration: weight averaging, the decay ``d`` in ``[0, 1)`` of an
+            exponential moving average of the apprentice's weights (0: none; e.g. 0.999, about the last
+            1 000 updates): the average is what is evaluated, saved for ``drystone eval`` and used as the
+            planner's guide, while the rollouts still play the trained networks (training runs as
+            without it); each evaluation also plays the trained networks greedily (policy
+            ``live-greedy`` in eval.csv).
         seed: seed of everything (network initialisation, episodes, actions, sampling).
         threads: torch intra-op threads.
         device: ``"auto"`` (CUDA when available, else CPU), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``
@@ -172,6 +178,7 @@ class TrainConfig:
     exit_seed_plans: bool = True
     exit_jobs: int = 1
     exit_explore: float = 0.0
+    exit_average: float = 0.0
     seed: int = 0
     threads: int = 2
     device: str = "auto"
@@ -217,6 +224,9 @@ class TrainConfig:
                 raise ConfigError(f"exit_value_coef must be >= 0, got {self.exit_value_coef}")
             if not 0.0 <= self.exit_explore <= 1.0:  # (NaN fails both comparisons)
                 raise ConfigError(f"exit_explore must be a probability in [0, 1], got {self.exit_explore}")
+            if not 0.0 <= self.exit_average < 1.0:
+                raise ConfigError(f"exit_average must be a decay in [0, 1) (0: no weight averaging, e.g. 0.999), "
+                                  f"got {self.exit_average}")
             from drystone.plan.registry import SEARCHES
 
             if self.exit_label_algo not in SEARCHES:

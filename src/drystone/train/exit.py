@@ -20,6 +20,11 @@ The loop (Anthony et al. 2017; DAgger, Ross et al. 2011, with the exact-model pl
    (:mod:`drystone.agents.exit`: cross-entropy to the planner's action + ``exit_value_coef`` · binary
    cross-entropy of the value) on mini-batches of ``learner.batch_size`` drawn uniformly from it.
 
+**Weight averaging** (``exit_average = d > 0``): the apprentice keeps an exponential moving average of
+its weights (:mod:`drystone.agents.exit`); the average is evaluated, saved for ``drystone eval`` and
+guides the planner, the rollouts play the trained networks, so the course of training is the same as
+without it.  Each evaluation then also plays the trained networks greedily (``live-greedy``).
+
 **Decentralized** (``training=decentral``, the PettingZoo game; centralized training, decentralized
 execution): one apprentice per robot, each acting on its own observation (the shared grid, its own
 mask) at the same time as the others.  The planner labels a round's state as the centralized game
@@ -38,12 +43,13 @@ the labelling's planner calls, seconds and LP solves), ``eval.csv`` as for every
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing
 import random
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
@@ -72,6 +78,10 @@ from drystone.train.rollout import learner_act
 from drystone.train.trainer import EMA_DECAY, RunBase, RunResult
 
 StateKey = tuple[object, ...]
+
+LIVE_POLICY = "live-greedy"
+"""The evaluation policy name of the trained networks played greedily, next to ``greedy`` and
+``stochastic`` (the averaged networks) when the run averages its weights (``exit_average``)."""
 
 
 @dataclass(frozen=True)
@@ -362,6 +372,7 @@ class ExItTrainer(RunBase):
             learner = build_learner("exit", self.observer.codec, cfg.net, cfg.learner)
             assert isinstance(learner, ExpertIteration)
             learner.value_coef = cfg.exit_value_coef
+            learner.set_average(cfg.exit_average)
             self.apprentices.append(learner.to(cfg.torch_device()))
         self._act = learner_act(self.observer, self.apprentices)
         self.labels = PlannerLabels(self.env, cfg.exit_label_budget, cfg.exit_label_algo, cfg.seed, cfg.exit_jobs)
@@ -386,6 +397,11 @@ class ExItTrainer(RunBase):
         self.recorder = RunRecorder(self.out_dir, tensorboard=tensorboard, purge_step=purge)
         if resume is not None:
             self._load(resume)
+            for learner in self.apprentices:  # a resumed run may start, change or stop weight averaging
+                if learner.averaged is not None and cfg.exit_average > 0:
+                    learner.average = cfg.exit_average
+                elif learner.average != cfg.exit_average:
+                    learner.set_average(cfg.exit_average)
         elif existing:
             self.recorder.truncate({})
         write_atomic(self.out_dir / "config.json", json.dumps(cfg.to_dict(), indent=2) + "\n")
@@ -515,11 +531,12 @@ class ExItTrainer(RunBase):
         visited: list[tuple[BuildState, list[dict[str, np.ndarray]]]] = []
         n = min(cfg.exit_rollouts, cfg.episodes - self.episode)
         t_roll = time.perf_counter()
-        for _ in range(n):
-            if self._stop:
-                return False
-            visited += self._rollout()
-            self._tick("rollout")
+        with self._acting_live():  # (with weight averaging the trained networks play, not the average)
+            for _ in range(n):
+                if self._stop:
+                    return False
+                visited += self._rollout()
+                self._tick("rollout")
         t_label = time.perf_counter()
         self.labels.prefetch([self._turn(st) for st, _ in visited], lambda: self._stop, lambda: self._tick("label"))
         for st, seen in visited:
@@ -655,9 +672,26 @@ class ExItTrainer(RunBase):
                                   should_stop=lambda: self._stop)
         if results is None:
             return False
+        if cfg.exit_average > 0 and cfg.eval_greedy_episodes > 0:
+            # the trained networks too (what the rollouts play), greedily
+            with self._acting_live():
+                live = evaluate_policy(self.eval_env, self._act, self.gaps, {LIVE_POLICY: cfg.eval_greedy_episodes},
+                                       shared_generators(gen_seed), observer=self.observer,
+                                       modes={LIVE_POLICY: "greedy"}, should_stop=lambda: self._stop)
+            if live is None:
+                return False
+            results.update(live)
         self._write_evaluation(results)
         self._tick("eval")
         return True
+
+    @contextlib.contextmanager
+    def _acting_live(self) -> Iterator[None]:
+        """Every apprentice acts with its trained networks, not their average (:meth:`ExpertIteration.acting_live`)."""
+        with contextlib.ExitStack() as stack:
+            for learner in self.apprentices:
+                stack.enter_context(learner.acting_live())
+            yield
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict[str, Any]:
@@ -720,4 +754,4 @@ class ExItTrainer(RunBase):
         return path
 
 
-__all__ = ["ExItTrainer", "Label", "LabelledStates", "PlannerLabels", "state_key", "target_position"]
+__all__ = ["LIVE_POLICY", "ExItTrainer", "Label", "LabelledStates", "PlannerLabels", "state_key", "target_position"]
