@@ -132,6 +132,28 @@ def test_planner_labels_a_mid_episode_state_and_the_states_of_its_plan() -> None
             assert env._mask[lab.action]
 
 
+def test_labels_with_a_budget_of_lp_solves_do_not_depend_on_the_machines_speed(monkeypatch) -> None:
+    """``exit_label_lp``: on a machine 1 000× slower (every clock reading a second later) a 2 s label
+    finds no plan, a label of N LP solves the same plan as on this one."""
+    import drystone.plan.mcts
+    import drystone.plan.planner
+    import drystone.plan.search
+
+    env = AssemblyEnv(make_config("exp5.3"))
+    env.reset(options={"gap": 6})
+    assert env.state is not None
+    fast = PlannerLabels(env, budget=2.0, algorithm="portfolio", seed=0, lp_budget=3000).label(env.state)
+    assert fast.action is not None
+    clock = iter(range(1, 10**9))
+    for module in (drystone.plan.search, drystone.plan.planner, drystone.plan.mcts):
+        monkeypatch.setattr(module.time, "perf_counter", lambda: float(next(clock)))
+    assert PlannerLabels(env, budget=2.0, algorithm="portfolio", seed=0).label(env.state).action is None
+    slow = PlannerLabels(env, budget=2.0, algorithm="portfolio", seed=0, lp_budget=3000)
+    assert slow.label(env.state) == fast
+    few = PlannerLabels(env, budget=2.0, algorithm="portfolio", seed=0, lp_budget=5)
+    assert few.label(env.state).action is None and few.lp_solves == 5
+
+
 def test_dataset_keeps_unique_states_and_round_trips() -> None:
     codec = GridCodec((2, 3, 3), n_actions=10, channel_scale=np.array([1.0, 1.0]))
     data = LabelledStates(codec, capacity=2)
@@ -168,7 +190,8 @@ def test_bad_values_are_one_line_errors() -> None:
                        ("exit_rollouts=0", "exit_rollouts"), ("seed=-1", "seed"), ("lr=nan", "lr"),
                        ("lr=inf", "lr"), ("exit_explore=1.5", "exit_explore"), ("exit_explore=nan", "exit_explore"),
                        ("exit_average=1", "exit_average"), ("exit_average=-0.1", "exit_average"),
-                       ("exit_average=nan", "exit_average")]:
+                       ("exit_average=nan", "exit_average"), ("exit_label_lp=-1", "exit_label_lp"),
+                       ("exit_seed_lp=100", "exit_seed_lp needs exit_label_lp")]:
         with pytest.raises(ConfigError, match=word):
             base.with_overrides([item])
 

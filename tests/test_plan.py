@@ -211,3 +211,56 @@ def test_a_rank_hook_orders_the_children() -> None:
     ranked = Expander(cfg.block_shapes, "last", start_ground=task.start_ground, rank=rank)
     first = ranked.children(task.structure, 0, 2)
     assert first[0].move == favourite and len(first) == 2
+
+
+class _SlowClock:
+    """``time.perf_counter`` of a machine 1 000× slower: every reading is 1 s later than the last."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        self.now += 1.0
+        return self.now
+
+
+def test_a_budget_of_lp_solves_gives_the_same_plan_on_a_slow_machine(monkeypatch):
+    """``lp_budget``: the search ends by LP solves, not seconds, so a machine's speed cannot change its
+    plan — a fake clock that makes every reading a second later ends a 30 s search at once, not this."""
+    import math
+
+    import drystone.plan.mcts
+    import drystone.plan.planner
+    import drystone.plan.search
+
+    cfg = de.make_config("exp5.3")
+    task = cfg.layout.make(12)
+    args = (task.structure, cfg.block_shapes)
+    kw = {"start_ground": task.start_ground, "seed": 0}
+    free = plan(*args, budget=60, **kw)
+    assert free.plan is not None
+    need = free.lp_solves
+    exact = plan(*args, budget=math.inf, lp_budget=need, **kw)
+    assert exact.plan is not None and exact.plan.moves == free.plan.moves and exact.lp_solves == need
+    short = plan(*args, budget=math.inf, lp_budget=need // 2, **kw)
+    assert short.plan is None and short.lp_solves == need // 2  # never a solve more than the budget
+    for module in (drystone.plan.search, drystone.plan.planner, drystone.plan.mcts):
+        monkeypatch.setattr(module.time, "perf_counter", _SlowClock())
+    assert plan(*args, budget=30, **kw).plan is None  # seconds: the slow machine finds nothing
+    slow = plan(*args, budget=math.inf, lp_budget=need, **kw)
+    assert slow.plan is not None and slow.plan.moves == free.plan.moves
+
+
+def test_a_solve_limit_is_shared_by_the_solvers_that_hold_it():
+    from drystone.sim import LPBudgetExhausted, SolveLimit, Structure, StaticsSolver
+
+    s = Structure.empty(20, 15).add_ground([(10, 0, 1)])
+    s = s.place_relative(0, 0, catalogue("hexagon"), 0, 0).structure
+    limit = SolveLimit(3)
+    a, b = StaticsSolver(limit=limit), StaticsSolver(warm=False, limit=limit)
+    assert s.stability(solver=a).stable and s.stability(solver=b).stable and s.stability(solver=a).stable
+    assert limit.remaining == 0
+    with pytest.raises(LPBudgetExhausted):
+        s.stability(solver=b)
+    with pytest.raises(ValueError, match=">= 0"):
+        SolveLimit(-1)

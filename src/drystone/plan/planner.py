@@ -20,7 +20,7 @@ from drystone.game.rules import apply
 from drystone.plan.registry import PORTFOLIO, Prior, Rank, SearchProblem, Value, get_search, searchers
 from drystone.plan.search import Mode, Move, Plan, SearchStats
 from drystone.sim.episode import Action, EpisodeSpec
-from drystone.sim.physics import StaticsSolver
+from drystone.sim.physics import LPBudgetExhausted, SolveLimit, StaticsSolver
 from drystone.sim.recording import EpisodeRecorder
 from drystone.sim.shapes import Shape
 from drystone.sim.structure import Structure
@@ -72,6 +72,7 @@ def plan(
     rollout_policy: bool = False,
     rank: Rank | None = None,
     robot: int = 0,
+    lp_budget: int | None = None,
 ) -> PlanResult:
     """Find a construction from ``start`` (grounds only) within ``budget`` seconds.
 
@@ -91,20 +92,33 @@ def plan(
             hold blocks and holds; the acting robot lets go first, as the rules say).
         prior, value, rollout_policy, rank: the policy hooks (:class:`~drystone.plan.MCTS`; e.g. a
             :class:`~drystone.plan.guide.PolicyGuide`), for the searchers that take them.
+        lp_budget: also stop after this many LP solves, all attempts together
+            (:class:`~drystone.sim.physics.SolveLimit`; ``None``: no such limit).  A search that ends
+            by solves rather than seconds does the same work, and so finds the same plan or none, on
+            any machine however fast or loaded: give a ``budget`` that never binds (e.g.
+            ``math.inf``) for results that do not depend on the machine's speed.
 
     Raises:
-        ValueError: ``algorithm`` is not a registered search.
+        ValueError: ``algorithm`` is not a registered search, or ``lp_budget < 0``.
     """
     get_search(algorithm)  # an unknown name fails before any time is spent
     problem = SearchProblem(shapes, mode, start_ground, max_blocks, seed, prior, value, rollout_policy, rank)
     t0 = time.perf_counter()
-    solver = StaticsSolver()
+    limit = None if lp_budget is None else SolveLimit(int(lp_budget))
+    solver = StaticsSolver(limit=limit)
     attempts: list[SearchStats] = []
     for searcher in searchers(algorithm, problem):
         left = budget - (time.perf_counter() - t0)
-        if left <= 0:
+        if left <= 0 or (limit is not None and limit.remaining <= 0):
             break
-        result = searcher.search(start, time_budget=left, solver=solver, robot=robot)
+        before = None if limit is None else limit.remaining
+        t1 = time.perf_counter()
+        try:
+            result = searcher.search(start, time_budget=left, solver=solver, robot=robot)
+        except LPBudgetExhausted:  # (the searches of a portfolio share the budget: none is left)
+            assert before is not None
+            attempts.append(SearchStats(False, 0, 0, before, time.perf_counter() - t1, None, math.inf, 0.0, 0, 0))
+            break
         if isinstance(result, Plan):
             attempts.append(result.stats)
             return PlanResult(result, tuple(attempts), time.perf_counter() - t0)
@@ -113,11 +127,13 @@ def plan(
 
 
 def plan_moves(start: Structure, shapes: Sequence[Shape], mode: Mode, start_ground: int, budget: float,
-               seed: int, algorithm: Algorithm, max_blocks: int, robot: int) -> tuple[tuple[Move, ...] | None, int, float]:
+               seed: int, algorithm: Algorithm, max_blocks: int, robot: int,
+               lp_budget: int | None = None) -> tuple[tuple[Move, ...] | None, int, float]:
     """:func:`plan` reduced to what crosses a process boundary cheaply: ``(moves or None, LP solves,
     seconds)`` (e.g. for a pool of worker processes labelling states in parallel)."""
     t0 = time.perf_counter()
-    result = plan(start, shapes, mode, start_ground, budget, seed, algorithm, max_blocks, robot=robot)
+    result = plan(start, shapes, mode, start_ground, budget, seed, algorithm, max_blocks, robot=robot,
+                  lp_budget=lp_budget)
     moves = result.plan.moves if result.plan is not None else None
     return moves, result.lp_solves, time.perf_counter() - t0
 

@@ -544,7 +544,8 @@ class Interleaved:
         """The first plan of any of the searches within ``time_budget`` seconds, or the stats of all."""
         n = len(self.searches)
         shares = list(self.shares) or [1.0] * n
-        solvers = [solver or StaticsSolver()] + [StaticsSolver() for _ in range(n - 1)]
+        first = solver or StaticsSolver()  # (the others draw on the same budget of LP solves, if any)
+        solvers = [first] + [StaticsSolver(limit=first.limit) for _ in range(n - 1)]
         start_solves = [sv.solves for sv in solvers]
         t0 = time.perf_counter()
         pruned: dict[tuple[object, ...], tuple[bool, tuple[float, float]]] = {}

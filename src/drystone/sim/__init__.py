@@ -42,7 +42,9 @@ from drystone.sim.fileio import (
 from drystone.sim.physics import (
     ContactForces,
     FailurePoint,
+    LPBudgetExhausted,
     Physics,
+    SolveLimit,
     StaticsModel,
     StaticsResult,
     StaticsSolver,
@@ -63,8 +65,8 @@ from drystone.sim.structure import (
 __all__ = [
     "BLOCK_NAMES", "EPISODE_FORMAT", "FORMAT", "Action", "ActionKind", "ContactForces", "Element",
     "EpisodeFileError", "EpisodeRecorder", "EpisodeSpec", "FailurePoint",
-    "FeasiblePlacements", "Physics", "Placed", "Placement", "PlacementError",
-    "PlacementStatus", "Preview", "Shape", "ShapeError", "StaticsModel", "StaticsResult", "StaticsSolver",
+    "FeasiblePlacements", "LPBudgetExhausted", "Physics", "Placed", "Placement", "PlacementError",
+    "PlacementStatus", "Preview", "Shape", "ShapeError", "SolveLimit", "StaticsModel", "StaticsResult", "StaticsSolver",
     "Status", "Structure", "StructureFileError", "StructureSpec", "build", "catalogue", "default_solver",
     "dumps_episode", "episode_from_setup", "episode_from_structures", "episode_to_dict",
     "feasible_placements", "load_episode", "loads_episode", "loads_structure", "make_shape",

@@ -872,6 +872,29 @@ coefficients and solving warm (on this project's machine: 0.18 against 0.22 ms a
 at 8–10, 0.44 against 0.37 ms at 15 and 2.5 against 1.5 ms at 39 blocks)."""
 
 
+class LPBudgetExhausted(RuntimeError):
+    """Raised by a :class:`StaticsSolver` asked for an LP solve when its :class:`SolveLimit` is spent
+    (a search with a budget of LP solves rather than seconds ends there)."""
+
+
+@dataclass
+class SolveLimit:
+    """A budget of LP solves, shared by every :class:`StaticsSolver` that holds it (e.g. the solvers of
+    the searches of one portfolio): each solve takes one; a solve asked for when none is left raises
+    :class:`LPBudgetExhausted` instead.  A search cut by solves rather than seconds does the same work
+    on any machine, however fast or loaded.
+
+    Attributes:
+        remaining: solves left (``>= 0``).
+    """
+
+    remaining: int
+
+    def __post_init__(self) -> None:
+        if self.remaining < 0:
+            raise ValueError(f"an LP-solve budget must be >= 0, got {self.remaining}")
+
+
 class StaticsSolver:
     """Solves structure LPs with HiGHS, warm-starting from the previous solve when it can.
 
@@ -881,7 +904,10 @@ class StaticsSolver:
     costs the added rows and columns.
     """
 
-    def __init__(self, warm: bool = True, warm_min_blocks: int = WARM_MIN_BLOCKS) -> None:
+    def __init__(self, warm: bool = True, warm_min_blocks: int = WARM_MIN_BLOCKS,
+                 limit: SolveLimit | None = None) -> None:
+        self.limit = limit
+        """The budget of LP solves this solver draws on (``None``: unlimited; :class:`SolveLimit`)."""
         self.warm = warm
         """Warm-start from the last solved model when the new one extends it (False: every model is
         loaded from scratch, so the forces of a degenerate LP do not depend on what was solved before)."""
@@ -1031,6 +1057,11 @@ class StaticsSolver:
 
     def _run(self, model: StaticsModel, holds: tuple[int, ...], forces: bool) -> StaticsResult:
         h = self._h
+        limit = self.limit
+        if limit is not None:
+            if limit.remaining <= 0:
+                raise LPBudgetExhausted("the budget of LP solves is spent")
+            limit.remaining -= 1
         h.run()
         self.solves += 1
         status = h.getModelStatus()

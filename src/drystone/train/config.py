@@ -107,6 +107,11 @@ class TrainConfig:
         exit_label_budget: expert iteration: planner seconds per labelled state.
         exit_seed_budget: expert iteration: planner seconds for the empty task of each gap (the first
             labels, ``exit_seed_plans``).
+        exit_label_lp: expert iteration: LP solves per labelled state instead of ``exit_label_budget``
+            seconds (0: seconds): the labels, and so the whole run, then do not depend on the
+            machine's speed or load, only on its floating point.
+        exit_seed_lp: expert iteration: with ``exit_label_lp``, LP solves for the empty task of every
+            gap (the larger of the two is used), as ``exit_seed_budget``.
         exit_label_algo: expert iteration: the planner's search (a registered name, e.g. ``portfolio``).
         exit_dataset: expert iteration: most labelled states kept (the oldest are dropped).
         exit_value_coef: expert iteration: weight of the value loss.
@@ -172,6 +177,8 @@ class TrainConfig:
     exit_updates: int = 100
     exit_label_budget: float = 2.0
     exit_seed_budget: float = 60.0
+    exit_label_lp: int = 0
+    exit_seed_lp: int = 0
     exit_label_algo: str = "portfolio"
     exit_dataset: int = 20_000
     exit_value_coef: float = 0.5
@@ -216,6 +223,11 @@ class TrainConfig:
                     raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
             if self.exit_updates < 0:
                 raise ConfigError(f"exit_updates must be >= 0, got {self.exit_updates}")
+            for name in ("exit_label_lp", "exit_seed_lp"):
+                if getattr(self, name) < 0:
+                    raise ConfigError(f"{name} must be >= 0 LP solves (0: the seconds budget), got {getattr(self, name)}")
+            if self.exit_seed_lp and not self.exit_label_lp:
+                raise ConfigError("exit_seed_lp needs exit_label_lp (LP budgets replace the seconds budgets together)")
             for name in ("exit_label_budget", "exit_seed_budget"):
                 v = getattr(self, name)
                 if not (v > 0 and math.isfinite(v)):

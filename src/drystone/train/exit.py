@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import multiprocessing
 import random
 import signal
@@ -140,12 +141,16 @@ class PlannerLabels:
         budget: planner seconds per planned state.
         algorithm: the planner's search (:data:`drystone.plan.registry.SEARCHES`).
         seed: the planner's seed.
+        jobs: worker processes (:meth:`prefetch`).
+        lp_budget: LP solves per planned state instead of ``budget`` seconds (``None``: seconds): the
+            labels then do not depend on the machine's speed or load (:func:`drystone.plan.plan`).
     """
 
     def __init__(self, env: AssemblyEnv | AssemblyParallelEnv, budget: float, algorithm: str, seed: int,
-                 jobs: int = 1) -> None:
+                 jobs: int = 1, lp_budget: int | None = None) -> None:
         self.env = env
         self.budget = budget
+        self.lp_budget = lp_budget
         self.algorithm = algorithm
         self.seed = seed
         self.jobs = jobs
@@ -154,15 +159,20 @@ class PlannerLabels:
         self.solved = 0
         self.seconds = 0.0
         self.lp_solves = 0
-        self._ready: dict[tuple[StateKey, float], tuple[tuple[Move, ...] | None, int, float]] = {}
+        self._ready: dict[tuple[StateKey, tuple[float, int | None]], tuple[tuple[Move, ...] | None, int, float]] = {}
         self._pool: ProcessPoolExecutor | None = None
         self.prefetched = 0
         """States planned by the worker processes (diagnostics; not saved)."""
 
     def _plan_args(self, state: BuildState) -> tuple[Any, ...]:
         cfg = self.env.config
-        return (state.structure, cfg.block_shapes, cfg.mode, state.task.start_ground, self.budget, self.seed,
-                self.algorithm, max(cfg.max_blocks - state.steps, 0), state.robot)
+        seconds = self.budget if self.lp_budget is None else math.inf  # (LP solves alone end the search)
+        return (state.structure, cfg.block_shapes, cfg.mode, state.task.start_ground, seconds, self.seed,
+                self.algorithm, max(cfg.max_blocks - state.steps, 0), state.robot, self.lp_budget)
+
+    def _budget(self) -> tuple[float, int | None]:
+        """What a plan was made with (prefetched plans are looked up by state and budget)."""
+        return (self.budget, self.lp_budget)
 
     def prefetch(self, states: list[BuildState], stop: Callable[[], bool] = lambda: False,
                  tick: Callable[[], None] = lambda: None) -> None:
@@ -175,9 +185,9 @@ class PlannerLabels:
         if self.jobs <= 1:
             return
         mode = self.env.config.mode
-        todo: dict[tuple[StateKey, float], BuildState] = {}
+        todo: dict[tuple[StateKey, tuple[float, int | None]], BuildState] = {}
         for st in states:
-            k = (state_key(st, mode), self.budget)
+            k = (state_key(st, mode), self._budget())
             if k[0] not in self.cache and k not in self._ready and k not in todo:
                 todo[k] = st
         if len(todo) < 2:
@@ -210,7 +220,7 @@ class PlannerLabels:
         if got is not None:
             return got
         left = cfg.max_blocks - state.steps
-        ready = self._ready.pop((key, self.budget), None)
+        ready = self._ready.pop((key, self._budget()), None)
         moves, lp, secs = ready if ready is not None else plan_moves(*self._plan_args(state))
         self.planned += 1
         self.seconds += secs
@@ -375,7 +385,8 @@ class ExItTrainer(RunBase):
             learner.set_average(cfg.exit_average)
             self.apprentices.append(learner.to(cfg.torch_device()))
         self._act = learner_act(self.observer, self.apprentices)
-        self.labels = PlannerLabels(self.env, cfg.exit_label_budget, cfg.exit_label_algo, cfg.seed, cfg.exit_jobs)
+        self.labels = PlannerLabels(self.env, cfg.exit_label_budget, cfg.exit_label_algo, cfg.seed, cfg.exit_jobs,
+                                    cfg.exit_label_lp or None)
         self.datasets = [LabelledStates(self.observer.codec, cfg.exit_dataset) for _ in range(self.n_agents)]
         self.rng = np.random.default_rng(episode_seed)
         self.batch_rng = np.random.default_rng(batch_seed)
@@ -506,8 +517,10 @@ class ExItTrainer(RunBase):
         sums: dict[str, float] = {}
         count = 0
         if not self.seeded and cfg.exit_seed_plans:
-            budget = self.labels.budget
+            budget, lp_budget = self.labels.budget, self.labels.lp_budget
             self.labels.budget = max(budget, cfg.exit_seed_budget)
+            if lp_budget is not None:
+                self.labels.lp_budget = max(lp_budget, cfg.exit_seed_lp)
             try:
                 starts = []
                 for g in self.train_gaps:
@@ -521,7 +534,7 @@ class ExItTrainer(RunBase):
                     self._add(st, self._observe(st))
                     self._tick("label")
             finally:
-                self.labels.budget = budget
+                self.labels.budget, self.labels.lp_budget = budget, lp_budget
             self.seeded = True
             # the first rollouts already play the clone of the planner's solutions
             done = self._fit(sums)
