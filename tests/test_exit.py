@@ -3,6 +3,7 @@ dataset, resume, bad values, and that it learns the quick task on every seed."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -241,7 +242,7 @@ def test_resume_continues_like_an_uninterrupted_run(tmp_path, training, extra) -
         assert rows == rows2, name
 
 
-def test_weight_averaging_leaves_training_as_it_was_and_is_what_is_evaluated_and_saved(tmp_path) -> None:
+def test_weight_averaging_leaves_training_as_it_was_and_is_what_is_evaluated_and_saved(tmp_path, capsys) -> None:
     from drystone.train.checkpoints import load_policy
     from drystone.train.exit import LIVE_POLICY
 

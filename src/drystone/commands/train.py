@@ -316,6 +316,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
     report: dict[str, Any] = {"checkpoint": str(path), "preset": policy.cfg.preset, "episode": policy.episode}
     if ensemble:
         report["ensemble"] = [str(p) for p in paths]
+    decays = [float(getattr(lr, "average", 0.0)) for lr in policy.learners if getattr(lr, "averaged", None) is not None]
+    if decays and not ensemble:  # expert iteration with exit_average: the averaged networks act
+        report["weight_average"] = decays[0]
     if perturbed:
         report["perturbation"] = perturbation.to_meta()
     if args.record:
@@ -336,6 +339,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     out = sys.stdout
     name = f"ensemble of {len(paths)} ({', '.join(map(str, paths))})" if ensemble else str(path)
     out.write(f"{name}: preset {policy.cfg.preset}, after {policy.episode} episodes"
+              + (f"; its weight average (exit_average={report['weight_average']:g})" if "weight_average" in report else "")
               + (f"; perturbed: {perturbation.label()}" if perturbed else "") + "\n")
     policies = [p for p in ("greedy", "stochastic") if p in report]
     out.write("gap   " + "  ".join(f"{p:>10} {'return':>7}" for p in policies) + "\n")
