@@ -34,3 +34,17 @@ def test_every_row_of_the_exit_grid_gets_its_own_bar():
     assert {"exp5.1-exit", "exp5.2-exit", "exp5.3-exit"} <= set(labels)
     assert len({figure_label(lb) for lb in labels}) == len(labels)
     assert set(module.FIGURE_ROWS) <= set(labels)  # the figure's rows are rows of the grid
+
+
+def test_run_exit_refuses_a_row_or_seeds_it_cannot_run(monkeypatch, capsys):
+    import pytest
+
+    module = _script("run_exit")
+    for argv, message in ((["--seeds", "3"], "--seeds needs --only"),
+                          (["--only", "nope"], "is not a row of GRID"),
+                          (["--only", "exp5.3-exit", "--seeds", "x"], "comma-separated integers"),
+                          (["--only", "exp5.3-exit", "--seeds", "9"], "has none of the seeds")):
+        monkeypatch.setattr("sys.argv", ["run_exit.py", *argv])
+        with pytest.raises(SystemExit) as stop:
+            module.main()
+        assert stop.value.code == 2 and message in capsys.readouterr().err, argv
