@@ -83,6 +83,24 @@ class Policy:
     episode: int
 
 
+def load_learner_state(learner: Any, state: dict[str, Any], source: Path | str) -> None:
+    """``learner.load_state_dict(state)`` (any learner: SAC, A2C, expert iteration), with a one-line error
+    when the saved networks do not fit.
+
+    Raises:
+        ConfigError: the networks saved in ``source`` (named in the message) do not fit ``learner``'s
+            (torch's first mismatched tensor as the detail).
+    """
+    try:
+        learner.load_state_dict(state)
+    except (RuntimeError, KeyError, ValueError) as exc:
+        # torch's message: a header line, then one line per mismatched tensor
+        lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+        detail = lines[1] if len(lines) > 1 else (lines[0] if lines else type(exc).__name__)
+        raise ConfigError(f"{source}: the saved networks do not fit the networks its configuration makes "
+                          f"({detail}); was its config or an encoder it uses changed since it was trained?") from exc
+
+
 def load_policy(path: Path | str) -> Policy:
     """The learners of a checkpoint with a fresh environment of its configuration (for evaluation).
 
@@ -99,14 +117,7 @@ def load_policy(path: Path | str) -> Policy:
     learners: list[Learner] = []
     for st in payload["agents"]:
         learner = build_learner(cfg.algo, observer.codec, cfg.net, cfg.learner).to(cfg.torch_device())
-        try:
-            learner.load_state_dict(st["learner"])
-        except (RuntimeError, KeyError, ValueError) as exc:
-            # torch's message: a header line, then one line per mismatched tensor
-            lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
-            detail = lines[1] if len(lines) > 1 else (lines[0] if lines else type(exc).__name__)
-            raise ConfigError(f"{path}: the saved networks do not fit the networks its configuration makes "
-                              f"({detail}); was its config or an encoder it uses changed since it was trained?") from exc
+        load_learner_state(learner, st["learner"], path)
         learners.append(learner)
     return Policy(cfg, env, observer, learners, eval_gaps(env), int(payload["counters"]["episode"]))
 
@@ -147,5 +158,5 @@ def load_ensemble(paths: Sequence[Path | str]) -> Policy:
     return Policy(first.cfg, first.env, first.observer, learners, first.gaps, min(p.episode for p in policies))
 
 
-__all__ = ["CHECKPOINT_FORMAT", "CHECKPOINT_NAME", "ENVIRONMENT_KEYS", "Policy", "load_checkpoint", "load_ensemble",
+__all__ = ["CHECKPOINT_FORMAT", "CHECKPOINT_NAME", "ENVIRONMENT_KEYS", "Policy", "load_checkpoint", "load_ensemble", "load_learner_state",
            "load_policy", "save_checkpoint"]

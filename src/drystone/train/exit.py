@@ -70,7 +70,7 @@ from drystone.plan.planner import move_action, plan_moves
 from drystone.plan.search import Move
 from drystone.sim.atomic import write_atomic
 from drystone.sim.episode import Action
-from drystone.train.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_NAME, save_checkpoint
+from drystone.train.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_NAME, load_learner_state, save_checkpoint
 from drystone.train.config import ConfigError, TrainConfig
 from drystone.train.environments import Observation, Observer, TrainingTasks, eval_gaps, make_env
 from drystone.train.evaluation import evaluate_policy, shared_generators
@@ -746,12 +746,8 @@ class ExItTrainer(RunBase):
         if len(payload["agents"]) != self.n_agents:
             raise ConfigError(f"the checkpoint has {len(payload['agents'])} apprentices, the configuration "
                               f"{self.n_agents}")
-        try:
-            for learner, st in zip(self.apprentices, payload["agents"], strict=True):
-                learner.load_state_dict(st["learner"])
-        except (RuntimeError, KeyError, ValueError) as exc:
-            first = str(exc).splitlines()[0]
-            raise ConfigError(f"the checkpoint's networks do not match the configuration: {first}") from exc
+        for learner, st in zip(self.apprentices, payload["agents"], strict=True):
+            load_learner_state(learner, st["learner"], self.out_dir / CHECKPOINT_NAME)
         self.labels.load_state_dict(payload["exit"]["labels"])
         saved = payload["exit"]["data"]
         for data, st in zip(self.datasets, saved if isinstance(saved, list) else [saved], strict=True):

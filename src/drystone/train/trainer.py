@@ -45,7 +45,13 @@ from drystone.agents.replay import ReplayBuffer
 from drystone.envs.central import AssemblyEnv
 from drystone.sim.atomic import write_atomic
 from drystone.train.buffers import make_replay_buffer
-from drystone.train.checkpoints import CHECKPOINT_FORMAT, CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from drystone.train.checkpoints import (
+    CHECKPOINT_FORMAT,
+    CHECKPOINT_NAME,
+    load_checkpoint,
+    load_learner_state,
+    save_checkpoint,
+)
 from drystone.train.config import ConfigError, TrainConfig
 from drystone.train.demos import Demo, clone_demonstrations, pack_demos, plan_demonstrations, unpack_demos
 from drystone.train.environments import Observation, Observer, TrainingTasks, eval_gaps, make_env
@@ -562,11 +568,7 @@ class Trainer(RunBase):
         if len(payload["agents"]) != len(self.agents):
             raise ConfigError("the checkpoint has a different number of agents than the configuration")
         for ag, st in zip(self.agents, payload["agents"]):
-            try:
-                ag.learner.load_state_dict(st["learner"])
-            except (RuntimeError, KeyError, ValueError) as exc:
-                first = str(exc).splitlines()[0]
-                raise ConfigError(f"the checkpoint's networks do not match the configuration: {first}") from exc
+            load_learner_state(ag.learner, st["learner"], self.out_dir / CHECKPOINT_NAME)
             ag.buffer.load_state_dict(st["buffer"])
             ag.updates, ag.credit = int(st["updates"]), float(st["credit"])
             ag.sums, ag.count = dict(st["sums"]), int(st["count"])
