@@ -97,6 +97,11 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     # evaluation each evaluation also records as ``live-greedy``)
     ("exp5.3-exit", (3, 4), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local", "train_lift=8",
                              "exit_average=0.999"), "gaps1-12-local-lift8-avg"),
+    # ... with the span still to bridge, the span bridged and the far ground's height given as numbers
+    # ("oi-local-span": three constant channels): a wider gap is then a larger value of the same inputs,
+    # not a ground at window columns no training state showed
+    ("exp5.3-exit", (0, 1), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local-span", "train_lift=8"),
+     "gaps1-12-span-lift8"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 FIGURE_ROWS = ("exp5.1-exit", "exp5.2-exit", "exp5.2-exit-decentral", "exp5.3-exit", "exp5.3-exit+gaps1-12-local",

@@ -233,11 +233,18 @@ class TipCentredGrid:
     With ``ahead = a`` the window keeps its width but shows only ``a`` columns on the far side of the
     last block (the side of the grounds other than the start ground; "oi-horizon": a = 8): the
     columns beyond are zero, as outside the grid.  The structure behind the last block stays in view.
+
+    With ``span=True`` ("oi-local-span") three more channels follow, each constant on the grid's cells
+    in view (0 elsewhere): the span still to bridge, the span already bridged and the far ground's
+    height, measured from the last block (:func:`span_features`).  A local window cannot see how far
+    the landing is; these numbers say it in a form whose meaning does not depend on where in the
+    window a ground appears, so a wider gap is a larger value of the same inputs.
     """
 
     base: OrderIndependentGrid | OrderDependentGrid
     half_width: int | None = None
     ahead: int | None = None
+    span: bool = False
 
     def __post_init__(self) -> None:
         if self.half_width is not None and self.half_width < 1:
@@ -253,8 +260,8 @@ class TipCentredGrid:
         return self.base.obstacles
 
     def channels(self) -> int:
-        """Number of channels (the base's and the inside-grid channel)."""
-        return self.base.channels() + 1
+        """Number of channels (the base's, the inside-grid channel and, with ``span``, three more)."""
+        return self.base.channels() + 1 + (SPAN_CHANNELS if self.span else 0)
 
     def shape(self, width: int, height: int) -> tuple[int, int, int]:
         """Output shape ``(C + 1, 2W + 1, H + 1)`` (``(C + 1, 2k + 1, H + 1)`` with ``half_width = k``)."""
@@ -269,17 +276,77 @@ class TipCentredGrid:
         k = w if self.half_width is None else self.half_width
         # window column j shows grid column tip - k + j (the base's guard column w included)
         out = np.zeros(self.shape(w, h), dtype=np.float32)
+        c = self.base.channels()
         lo, hi = max(tip - k, 0), min(tip + k, w)  # the grid columns in view (tip is among them)
         j0 = lo - (tip - k)
-        out[:-1, j0 : j0 + hi - lo + 1] = self.base(state)[:, lo : hi + 1]
+        out[:c, j0 : j0 + hi - lo + 1] = self.base(state)[:, lo : hi + 1]
         inside = min(hi, w - 1) - lo + 1
-        out[-1, j0 : j0 + inside, :h] = 1.0
+        out[c, j0 : j0 + inside, :h] = 1.0
+        if self.span:
+            out[c + 1 :, j0 : j0 + inside, :h] = span_features(state)[:, None, None]
         if self.ahead is not None:  # (a whole window: the last block sits in column w)
             if _far_side(state) < 0:
                 out[:, : w - self.ahead] = 0.0
             else:
                 out[:, w + self.ahead + 1 :] = 0.0
         return out
+
+
+SPAN_CHANNELS = 3
+"""Channels that ``TipCentredGrid(span=True)`` appends (:func:`span_features`)."""
+
+SPAN_EDGES = 32.0
+"""Triangle edges that a span feature of 1 stands for (gap 19 of exp 5.3 starts at 0.625)."""
+
+SPAN_ROWS = 16.0
+"""Rows that the far-ground height feature of 1 stands for."""
+
+SPAN_SCALE = np.array([2.0 * SPAN_EDGES, 2.0 * SPAN_EDGES, SPAN_ROWS])
+"""The integer each span channel is a multiple of ``1 /`` (half edges and rows): the grid codec's
+channel scales, so the replay stores the features exactly as ``int8``."""
+
+
+def _planar_x(cells: np.ndarray) -> np.ndarray:
+    """Horizontal centroid of each cell ``[n, 3]`` (``x, y, r``) in the plane, in triangle edges
+    (``P(x, y) = (x + y/2, ·)``; an up cell's centroid is ``1/2`` right of ``P``, a down cell's ``1``)."""
+    return cells[:, 0] + 0.5 * cells[:, 1] + 0.5 + 0.5 * cells[:, 2]
+
+
+def span_features(state: BuildState) -> np.ndarray:
+    """The three numbers of the ``"oi-local-span"`` encoder, ``float32 [3]``, measured from the last
+    element (``state.last_element``: the last block, the start ground before any block):
+
+    0. the span still to bridge: horizontal distance (triangle edges, between cell centroids) from
+       the last element's cell nearest the far grounds to the nearest far-ground cell, over
+       :data:`SPAN_EDGES`;
+    1. the span already bridged: from the start ground's cell nearest the far grounds to the last
+       element's cell farthest back, over :data:`SPAN_EDGES` (negative before any block);
+    2. the far grounds' top row minus the last element's lowest row, over :data:`SPAN_ROWS`.
+
+    The divisors are fixed (not the grid's size), so a number means the same on every layout; each is
+    clipped to ``±127`` of its storage step (half an edge, one row), which no layout of the thesis
+    reaches.  "Far" is the side of the grounds other than the start ground (:func:`_far_side`) and the
+    distances are measured along it, so the numbers do not change under a horizontal translation or a
+    mirroring of the task.
+    """
+    task = state.task  # type: ignore[attr-defined]
+    s = state.structure
+    side = float(_far_side(state))
+    start = task.start_ground
+    last = s.elements[state.last_element].cells  # type: ignore[attr-defined]
+    far = [g.cells for i, g in enumerate(s.grounds) if i != start]
+    px_last = side * _planar_x(last)
+    px_start = side * _planar_x(s.grounds[start].cells)
+    if far:
+        far_cells = np.concatenate(far)
+        to_go = float((side * _planar_x(far_cells)).min() - px_last.max())
+        far_top = float(far_cells[:, 1].max())
+    else:
+        to_go, far_top = 0.0, 0.0
+    done = float(px_last.min() - px_start.max())
+    rise = far_top - float(last[:, 1].min())
+    steps = np.array([2.0 * to_go, 2.0 * done, rise])  # whole storage steps (half edges, rows)
+    return (np.clip(np.rint(steps), -127, 127) / SPAN_SCALE).astype(np.float32)
 
 
 def grid_encoder(name: str, max_blocks: int, n_robots: int, n_regions: int, obstacles: bool = False) -> GridEncoderLike:
@@ -333,6 +400,10 @@ def _oi_local(k: int) -> Callable[[int, int, int, bool], TipCentredGrid]:
     return factory
 
 
+def _oi_local_span(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> TipCentredGrid:
+    return TipCentredGrid(_oi(max_blocks, n_robots, n_regions, obstacles), LOCAL_HALF_WIDTH, span=True)
+
+
 def _oi_horizon(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> TipCentredGrid:
     return TipCentredGrid(_oi(max_blocks, n_robots, n_regions, obstacles), ahead=LOCAL_HALF_WIDTH)
 
@@ -343,7 +414,8 @@ register_encoder("oi-tip", _oi_tip, replace=True)
 register_encoder("od-tip", _od_tip, replace=True)
 register_encoder("oi-local", _oi_local(LOCAL_HALF_WIDTH), replace=True)
 register_encoder("oi-horizon", _oi_horizon, replace=True)
+register_encoder("oi-local-span", _oi_local_span, replace=True)
 for _k in NARROW_HALF_WIDTHS:
     register_encoder(f"oi-local{_k}", _oi_local(_k), replace=True)
 
-__all__ = ["EncoderInput", "OrderDependentGrid", "OrderIndependentGrid", "TipCentredGrid", "grid_encoder"]
+__all__ = ["EncoderInput", "OrderDependentGrid", "OrderIndependentGrid", "TipCentredGrid", "grid_encoder", "span_features"]
