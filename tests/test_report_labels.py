@@ -48,3 +48,23 @@ def test_run_exit_refuses_a_row_or_seeds_it_cannot_run(monkeypatch, capsys):
         with pytest.raises(SystemExit) as stop:
             module.main()
         assert stop.value.code == 2 and message in capsys.readouterr().err, argv
+
+
+def test_rerunning_some_seeds_of_a_row_keeps_everything_else_committed():
+    """``run_exit.py --only ROW --seeds S``: the row's other seeds and every other row keep their
+    committed results; of the fresh runs only the rerun ones are taken (others found under --root,
+    stale or partial, are ignored)."""
+    module = _script("run_exit")
+
+    def run(label, seed, tag):
+        return {"label": label, "seed": seed, "tag": tag}
+
+    committed = [run("a", 0, "old"), run("a", 1, "old"), run("b", 0, "old")]
+    fresh = [run("a", 1, "new"), run("a", 0, "stale"), run("b", 0, "stale")]
+    merged = module.merge_runs(committed, fresh, "a", {1})
+    assert sorted((r["label"], r["seed"], r["tag"]) for r in merged) == [
+        ("a", 0, "old"), ("a", 1, "new"), ("b", 0, "old")]
+    # the whole row: every seed of it from the fresh runs, the other rows untouched
+    merged = module.merge_runs(committed, fresh, "a", None)
+    assert sorted((r["label"], r["seed"], r["tag"]) for r in merged) == [
+        ("a", 0, "stale"), ("a", 1, "new"), ("b", 0, "old")]

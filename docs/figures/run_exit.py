@@ -121,6 +121,17 @@ def _one(preset: str, seed: int, overrides: tuple[str, ...], root: str, tag: str
     return out.trial.name, out.status, time.perf_counter() - t0
 
 
+def merge_runs(committed: list[dict], fresh: list[dict], label: str, seeds: set[int] | None) -> list[dict]:
+    """The runs of exit-data.json after rerunning one row: every committed run except those of row
+    ``label`` (with ``seeds``, only those seeds of it), which come from ``fresh`` (the runs found under
+    ``--root``; runs of other rows or seeds there are ignored, so they need not be on this machine)."""
+
+    def rerun(r: dict) -> bool:
+        return r["label"] == label and (seeds is None or r["seed"] in seeds)
+
+    return [r for r in committed if not rerun(r)] + [r for r in fresh if rerun(r)]
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--jobs", type=int, default=2, help="trials at once (default 2)")
@@ -158,13 +169,7 @@ def main() -> int:
                       f"(grid {(time.perf_counter() - t0) / 60:.1f} min)", flush=True)
         data = condense(Path(args.root))
         if args.only is not None and DATA.exists():
-            # one row rerun: the other rows keep their committed results (their runs need not be here)
-            # (with --seeds, only those seeds of the row)
-            def rerun(r: dict) -> bool:
-                return r["label"] == args.only and (only_seeds is None or r["seed"] in only_seeds)
-
-            old = json.loads(DATA.read_text())
-            data["runs"] = [r for r in old["runs"] if not rerun(r)] + [r for r in data["runs"] if rerun(r)]
+            data["runs"] = merge_runs(json.loads(DATA.read_text())["runs"], data["runs"], args.only, only_seeds)
         tmp = DATA.with_suffix(".json.tmp")
         tmp.write_text(json.dumps(data, separators=(",", ":")) + "\n")
         os.replace(tmp, DATA)
