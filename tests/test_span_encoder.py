@@ -9,12 +9,20 @@ import pytest
 
 import drystone.envs as de
 from drystone.agents.codecs import GridCodec, grid_channel_scale
-from drystone.encoders.grid import SPAN_EDGES, SPAN_ROWS, grid_encoder, span_features
+from drystone.encoders.grid import (
+    SPAN_EDGES,
+    SPAN_ROWS,
+    OrderIndependentGrid,
+    TipCentredGrid,
+    grid_encoder,
+    progress_features,
+    span_features,
+)
 from drystone.tasks.layouts import lifted_task, make_gap, shifted_task
 
 
-def _env() -> de.AssemblyEnv:
-    return de.AssemblyEnv(de.make_config("exp5.3").with_(encoder="oi-local-span"))
+def _env(encoder: str = "oi-local-span") -> de.AssemblyEnv:
+    return de.AssemblyEnv(de.make_config("exp5.3").with_(encoder=encoder))
 
 
 @pytest.mark.parametrize("gap", [1, 7, 12, 13, 19])
@@ -78,10 +86,12 @@ def test_the_features_follow_the_blocks_and_ignore_a_translation():
     assert _rollout_features(shifted_task(task, -3), actions) == here
 
 
-def test_the_window_is_oi_local_plus_three_constant_channels_stored_exactly():
-    """The first 15 channels are ``oi-local``'s; the last three equal ``span_features`` on the grid's
+@pytest.mark.parametrize("encoder,features", [("oi-local-span", span_features),
+                                              ("oi-local-progress", progress_features)])
+def test_the_window_is_oi_local_plus_three_constant_channels_stored_exactly(encoder, features):
+    """The first 15 channels are ``oi-local``'s; the last three equal the features on the grid's
     cells in view and 0 elsewhere; the replay's codec stores the observation exactly as int8."""
-    env = _env()
+    env = _env(encoder)
     local = grid_encoder("oi-local", 30, 2, 2)
     w, h = env.config.layout.width, env.config.layout.height
     shape = env.observation_space["observation"].shape
@@ -94,9 +104,36 @@ def test_the_window_is_oi_local_plus_three_constant_channels_stored_exactly():
         x = env.encoder(env.state)
         assert np.array_equal(x[:15], local(env.state))
         inside = x[14] == 1.0
-        for c, v in zip(range(15, 18), span_features(env.state), strict=True):
+        for c, v in zip(range(15, 18), features(env.state), strict=True):
             assert np.all(x[c][inside] == v) and np.all(x[c][~inside] == 0.0)
         assert np.array_equal(codec.decompress(codec.compress(x)[None])[0].numpy(), x)
         _, _, term, trunc, _ = env.step(int(rng.choice(env.unwrapped.legal_actions())))
         if term or trunc:
             env.reset()
+
+
+def test_the_progress_features_are_the_same_halfway_across_any_gap():
+    """``oi-local-progress``: 0 of the span bridged at every empty task, a landing level with the
+    start (no height), and the span shares of the distance features, rounded to 1/64."""
+    env = _env("oi-local-progress")
+    for gap in (3, 12, 19):
+        env.reset(seed=0, options={"task": make_gap(env.config.layout, gap)})
+        assert progress_features(env.state).tolist() == [0.0, 0.0, 0.0]
+    task = make_gap(env.config.layout, 9)
+    env.reset(seed=0, options={"task": lifted_task(task, -4)})  # the landing 4 rows up
+    assert progress_features(env.state).tolist() == [0.0, round(64 * 4 / 10) / 64, 4 / SPAN_ROWS]
+    rng = np.random.default_rng(1)
+    env.reset(seed=1)
+    for _ in range(60):
+        to_go, done = (span_features(env.state)[:2] * SPAN_EDGES).tolist()
+        total = max(done, 0) + max(to_go, 0)
+        share = progress_features(env.state)[0]
+        assert share == pytest.approx(max(done, 0) / total if total > 0 else 1.0, abs=1 / 128)
+        _, _, term, trunc, _ = env.step(int(rng.choice(env.unwrapped.legal_actions())))
+        if term or trunc:
+            env.reset()
+
+
+def test_an_unknown_span_kind_is_refused():
+    with pytest.raises(ValueError, match="span must be one of distances, fractions"):
+        TipCentredGrid(OrderIndependentGrid(), 8, span="yes")

@@ -35,7 +35,7 @@ import torch
 from torch import Tensor
 
 from drystone.encoders.graph import EDGE_TYPES, NODE_TYPES
-from drystone.encoders.grid import SPAN_SCALE, OrderDependentGrid, OrderIndependentGrid, TipCentredGrid
+from drystone.encoders.grid import SPAN_KINDS, OrderDependentGrid, OrderIndependentGrid, TipCentredGrid
 from drystone.game.actions import ActionSet
 
 EdgeType = tuple[str, str, str]
@@ -84,13 +84,13 @@ def grid_channel_scale(encoder: object) -> np.ndarray | None:
 
     OD (facts §7.1): ``max_blocks`` ×2, ``n_robots`` ×2, ``n_regions`` ×2; OI (facts §7.2): 1 ×10,
     ``n_robots`` ×2, ``n_regions`` ×2; obstacle channels: 1 ×2.  A tip-centred window: its base's, 1
-    for the inside-grid channel and, with ``span``, the span features' steps (``SPAN_SCALE``).
+    for the inside-grid channel and, with ``span``, the steps of its three channels (``SPAN_KINDS``).
     """
     if isinstance(encoder, TipCentredGrid):
         base = grid_channel_scale(encoder.base)
         if base is None:
             return None
-        return np.concatenate([base, [1.0], SPAN_SCALE if encoder.span else []])
+        return np.concatenate([base, [1.0], SPAN_KINDS[encoder.span][1] if encoder.span is not None else []])
     if isinstance(encoder, OrderDependentGrid):
         scale = [encoder.max_blocks] * 2 + [encoder.n_robots] * 2 + [encoder.n_regions] * 2
     elif isinstance(encoder, OrderIndependentGrid):

@@ -234,19 +234,25 @@ class TipCentredGrid:
     last block (the side of the grounds other than the start ground; "oi-horizon": a = 8): the
     columns beyond are zero, as outside the grid.  The structure behind the last block stays in view.
 
-    With ``span=True`` ("oi-local-span") three more channels follow, each constant on the grid's cells
-    in view (0 elsewhere): the span still to bridge, the span already bridged and the far ground's
-    height, measured from the last block (:func:`span_features`).  A local window cannot see how far
-    the landing is; these numbers say it in a form whose meaning does not depend on where in the
-    window a ground appears, so a wider gap is a larger value of the same inputs.
+    With ``span="distances"`` ("oi-local-span") three more channels follow, each constant on the
+    grid's cells in view (0 elsewhere): the span still to bridge, the span already bridged and the far
+    ground's height, measured from the last block (:func:`span_features`).  A local window cannot see
+    how far the landing is; these numbers say it in a form whose meaning does not depend on where in
+    the window a ground appears, so a wider gap is a larger value of the same inputs.  With
+    ``span="fractions"`` ("oi-local-progress") the three channels are scale-free instead
+    (:func:`progress_features`): the share of the span bridged, the far ground's height over the
+    span, and the height itself, so a state halfway across a wide gap has the numbers of a state
+    halfway across a narrow one.
     """
 
     base: OrderIndependentGrid | OrderDependentGrid
     half_width: int | None = None
     ahead: int | None = None
-    span: bool = False
+    span: str | None = None
 
     def __post_init__(self) -> None:
+        if self.span is not None and self.span not in SPAN_KINDS:
+            raise ValueError(f"span must be one of {', '.join(SPAN_KINDS)} or None, got {self.span!r}")
         if self.half_width is not None and self.half_width < 1:
             raise ValueError(f"half_width must be >= 1 (or None for the whole window), got {self.half_width}")
         if self.ahead is not None and self.ahead < 1:
@@ -261,7 +267,7 @@ class TipCentredGrid:
 
     def channels(self) -> int:
         """Number of channels (the base's, the inside-grid channel and, with ``span``, three more)."""
-        return self.base.channels() + 1 + (SPAN_CHANNELS if self.span else 0)
+        return self.base.channels() + 1 + (SPAN_CHANNELS if self.span is not None else 0)
 
     def shape(self, width: int, height: int) -> tuple[int, int, int]:
         """Output shape ``(C + 1, 2W + 1, H + 1)`` (``(C + 1, 2k + 1, H + 1)`` with ``half_width = k``)."""
@@ -282,8 +288,8 @@ class TipCentredGrid:
         out[:c, j0 : j0 + hi - lo + 1] = self.base(state)[:, lo : hi + 1]
         inside = min(hi, w - 1) - lo + 1
         out[c, j0 : j0 + inside, :h] = 1.0
-        if self.span:
-            out[c + 1 :, j0 : j0 + inside, :h] = span_features(state)[:, None, None]
+        if self.span is not None:
+            out[c + 1 :, j0 : j0 + inside, :h] = SPAN_KINDS[self.span][0](state)[:, None, None]
         if self.ahead is not None:  # (a whole window: the last block sits in column w)
             if _far_side(state) < 0:
                 out[:, : w - self.ahead] = 0.0
@@ -293,7 +299,7 @@ class TipCentredGrid:
 
 
 SPAN_CHANNELS = 3
-"""Channels that ``TipCentredGrid(span=True)`` appends (:func:`span_features`)."""
+"""Channels that ``TipCentredGrid(span=...)`` appends (:func:`span_features`, :func:`progress_features`)."""
 
 SPAN_EDGES = 32.0
 """Triangle edges that a span feature of 1 stands for (gap 19 of exp 5.3 starts at 0.625)."""
@@ -312,23 +318,8 @@ def _planar_x(cells: np.ndarray) -> np.ndarray:
     return cells[:, 0] + 0.5 * cells[:, 1] + 0.5 + 0.5 * cells[:, 2]
 
 
-def span_features(state: BuildState) -> np.ndarray:
-    """The three numbers of the ``"oi-local-span"`` encoder, ``float32 [3]``, measured from the last
-    element (``state.last_element``: the last block, the start ground before any block):
-
-    0. the span still to bridge: horizontal distance (triangle edges, between cell centroids) from
-       the last element's cell nearest the far grounds to the nearest far-ground cell, over
-       :data:`SPAN_EDGES`;
-    1. the span already bridged: from the start ground's cell nearest the far grounds to the last
-       element's cell farthest back, over :data:`SPAN_EDGES` (negative before any block);
-    2. the far grounds' top row minus the last element's lowest row, over :data:`SPAN_ROWS`.
-
-    The divisors are fixed (not the grid's size), so a number means the same on every layout; each is
-    clipped to ``±127`` of its storage step (half an edge, one row), which no layout of the thesis
-    reaches.  "Far" is the side of the grounds other than the start ground (:func:`_far_side`) and the
-    distances are measured along it, so the numbers do not change under a horizontal translation or a
-    mirroring of the task.
-    """
+def _span_measures(state: BuildState) -> tuple[float, float, float]:
+    """``(to_go, done, rise)`` of :func:`span_features` in triangle edges and rows, unscaled."""
     task = state.task  # type: ignore[attr-defined]
     s = state.structure
     side = float(_far_side(state))
@@ -345,8 +336,63 @@ def span_features(state: BuildState) -> np.ndarray:
         to_go, far_top = 0.0, 0.0
     done = float(px_last.min() - px_start.max())
     rise = far_top - float(last[:, 1].min())
+    return to_go, done, rise
+
+
+def span_features(state: BuildState) -> np.ndarray:
+    """The three numbers of the ``"oi-local-span"`` encoder, ``float32 [3]``, measured from the last
+    element (``state.last_element``: the last block, the start ground before any block):
+
+    0. the span still to bridge: horizontal distance (triangle edges, between cell centroids) from
+       the last element's cell nearest the far grounds to the nearest far-ground cell, over
+       :data:`SPAN_EDGES`;
+    1. the span already bridged: from the start ground's cell nearest the far grounds to the last
+       element's cell farthest back, over :data:`SPAN_EDGES` (negative before any block);
+    2. the far grounds' top row minus the last element's lowest row, over :data:`SPAN_ROWS`.
+
+    The divisors are fixed (not the grid's size), so a number means the same on every layout; each is
+    clipped to ``±127`` of its storage step (half an edge, one row), which no layout of the thesis
+    reaches.  "Far" is the side of the grounds other than the start ground (:func:`_far_side`) and the
+    distances are measured along it; the numbers do not change under a horizontal translation.
+    """
+    to_go, done, rise = _span_measures(state)
     steps = np.array([2.0 * to_go, 2.0 * done, rise])  # whole storage steps (half edges, rows)
     return (np.clip(np.rint(steps), -127, 127) / SPAN_SCALE).astype(np.float32)
+
+
+PROGRESS_STEPS = 64.0
+"""The fractions of :func:`progress_features` are multiples of ``1 / PROGRESS_STEPS``."""
+
+PROGRESS_SCALE = np.array([PROGRESS_STEPS, PROGRESS_STEPS, SPAN_ROWS])
+"""The grid codec's channel scales of the ``"oi-local-progress"`` channels."""
+
+
+def progress_features(state: BuildState) -> np.ndarray:
+    """The three scale-free numbers of the ``"oi-local-progress"`` encoder, ``float32 [3]``, from the
+    measures of :func:`span_features` (``to_go``, ``done`` in edges, ``rise`` in rows; the whole span
+    ``S = max(done, 0) + max(to_go, 0)``):
+
+    0. the share of the span bridged, ``max(done, 0) / S`` (1 once nothing is left to bridge),
+       rounded to ``1/64``;
+    1. the far ground's height over the span, ``rise / S``, rounded to ``1/64`` and clipped to ``±127/64``;
+    2. the height itself, ``rise`` over :data:`SPAN_ROWS` (as :func:`span_features`).
+
+    A gap twice as wide, built twice as high, gives the same first two numbers at the same share of
+    the way, so the states of a wide gap are not larger values than any training state showed.
+    """
+    to_go, done, rise = _span_measures(state)
+    total = max(done, 0.0) + max(to_go, 0.0)
+    share = 1.0 if total <= 0.0 else max(done, 0.0) / total
+    slope = 0.0 if total <= 0.0 else rise / total
+    steps = np.array([PROGRESS_STEPS * share, PROGRESS_STEPS * slope, rise])
+    return (np.clip(np.rint(steps), -127, 127) / PROGRESS_SCALE).astype(np.float32)
+
+
+SPAN_KINDS: dict[str, tuple[Callable[[BuildState], np.ndarray], np.ndarray]] = {
+    "distances": (span_features, SPAN_SCALE),
+    "fractions": (progress_features, PROGRESS_SCALE),
+}
+"""``TipCentredGrid(span=...)``: the function of the three channels and their codec scales."""
 
 
 def grid_encoder(name: str, max_blocks: int, n_robots: int, n_regions: int, obstacles: bool = False) -> GridEncoderLike:
@@ -401,7 +447,11 @@ def _oi_local(k: int) -> Callable[[int, int, int, bool], TipCentredGrid]:
 
 
 def _oi_local_span(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> TipCentredGrid:
-    return TipCentredGrid(_oi(max_blocks, n_robots, n_regions, obstacles), LOCAL_HALF_WIDTH, span=True)
+    return TipCentredGrid(_oi(max_blocks, n_robots, n_regions, obstacles), LOCAL_HALF_WIDTH, span="distances")
+
+
+def _oi_local_progress(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> TipCentredGrid:
+    return TipCentredGrid(_oi(max_blocks, n_robots, n_regions, obstacles), LOCAL_HALF_WIDTH, span="fractions")
 
 
 def _oi_horizon(max_blocks: int, n_robots: int, n_regions: int, obstacles: bool) -> TipCentredGrid:
@@ -415,7 +465,9 @@ register_encoder("od-tip", _od_tip, replace=True)
 register_encoder("oi-local", _oi_local(LOCAL_HALF_WIDTH), replace=True)
 register_encoder("oi-horizon", _oi_horizon, replace=True)
 register_encoder("oi-local-span", _oi_local_span, replace=True)
+register_encoder("oi-local-progress", _oi_local_progress, replace=True)
 for _k in NARROW_HALF_WIDTHS:
     register_encoder(f"oi-local{_k}", _oi_local(_k), replace=True)
 
-__all__ = ["EncoderInput", "OrderDependentGrid", "OrderIndependentGrid", "TipCentredGrid", "grid_encoder", "span_features"]
+__all__ = ["EncoderInput", "OrderDependentGrid", "OrderIndependentGrid", "TipCentredGrid", "grid_encoder", "progress_features",
+           "span_features"]
