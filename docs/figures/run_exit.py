@@ -102,6 +102,10 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     # not a ground at window columns no training state showed
     ("exp5.3-exit", (0, 1), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local-span", "train_lift=8"),
      "gaps1-12-span-lift8"),
+    # ... or scale-free ("oi-local-progress": the share of the span bridged, the far ground's height over
+    # the span, and the height): halfway across a wide gap gives the numbers of halfway across a narrow one
+    ("exp5.3-exit", (0, 1), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local-progress", "train_lift=8"),
+     "gaps1-12-progress-lift8"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 FIGURE_ROWS = ("exp5.1-exit", "exp5.2-exit", "exp5.2-exit-decentral", "exp5.3-exit", "exp5.3-exit+gaps1-12-local",
