@@ -106,6 +106,9 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     # the span, and the height): halfway across a wide gap gives the numbers of halfway across a narrow one
     ("exp5.3-exit", (0, 1), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local-progress", "train_lift=8"),
      "gaps1-12-progress-lift8"),
+    # ... and both without ledges and plateaus, at the 288 episodes of the first probes
+    ("exp5.3-exit", (0, 1, 2), ("episodes=288", "train_gaps=1,12", "encoder=oi-local-span"), "gaps1-12-span"),
+    ("exp5.3-exit", (0, 1, 2), ("episodes=288", "train_gaps=1,12", "encoder=oi-local-progress"), "gaps1-12-progress"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 FIGURE_ROWS = ("exp5.1-exit", "exp5.2-exit", "exp5.2-exit-decentral", "exp5.3-exit", "exp5.3-exit+gaps1-12-local",
