@@ -107,8 +107,10 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     ("exp5.3-exit", (0, 1), ("episodes=1152", "train_gaps=1,12", "encoder=oi-local-progress", "train_lift=8"),
      "gaps1-12-progress-lift8"),
     # ... and both without ledges and plateaus, at the 288 episodes of the first probes
-    ("exp5.3-exit", (0, 1, 2), ("episodes=288", "train_gaps=1,12", "encoder=oi-local-span"), "gaps1-12-span"),
-    ("exp5.3-exit", (0, 1, 2), ("episodes=288", "train_gaps=1,12", "encoder=oi-local-progress"), "gaps1-12-progress"),
+    ("exp5.3-exit", (0, 1, 2), ("episodes=288", "train_gaps=1,12", "encoder=oi-local-span"),
+     "gaps1-12-span"),
+    ("exp5.3-exit", (0, 1, 2), ("episodes=288", "train_gaps=1,12", "encoder=oi-local-progress"),
+     "gaps1-12-progress"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 FIGURE_ROWS = ("exp5.1-exit", "exp5.2-exit", "exp5.2-exit-decentral", "exp5.3-exit", "exp5.3-exit+gaps1-12-local",
@@ -176,7 +178,8 @@ def main() -> int:
                       f"(grid {(time.perf_counter() - t0) / 60:.1f} min)", flush=True)
         data = condense(Path(args.root))
         if args.only is not None and DATA.exists():
-            data["runs"] = merge_runs(json.loads(DATA.read_text())["runs"], data["runs"], args.only, only_seeds)
+            committed = json.loads(DATA.read_text())["runs"]
+            data["runs"] = merge_runs(committed, data["runs"], args.only, only_seeds)
         tmp = DATA.with_suffix(".json.tmp")
         tmp.write_text(json.dumps(data, separators=(",", ":")) + "\n")
         os.replace(tmp, DATA)

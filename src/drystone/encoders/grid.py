@@ -318,6 +318,12 @@ def _planar_x(cells: np.ndarray) -> np.ndarray:
     return cells[:, 0] + 0.5 * cells[:, 1] + 0.5 + 0.5 * cells[:, 2]
 
 
+def _stored(steps: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """``steps`` rounded to whole storage steps, clipped to the int8 range ``±127``, over ``scale``
+    (``float32``): what the grid codec stores exactly with channel scales ``scale``."""
+    return (np.clip(np.rint(steps), -127, 127) / scale).astype(np.float32)
+
+
 def _span_measures(state: BuildState) -> tuple[float, float, float]:
     """``(to_go, done, rise)`` of :func:`span_features` in triangle edges and rows, unscaled."""
     task = state.task  # type: ignore[attr-defined]
@@ -356,8 +362,7 @@ def span_features(state: BuildState) -> np.ndarray:
     distances are measured along it; the numbers do not change under a horizontal translation.
     """
     to_go, done, rise = _span_measures(state)
-    steps = np.array([2.0 * to_go, 2.0 * done, rise])  # whole storage steps (half edges, rows)
-    return (np.clip(np.rint(steps), -127, 127) / SPAN_SCALE).astype(np.float32)
+    return _stored(np.array([2.0 * to_go, 2.0 * done, rise]), SPAN_SCALE)  # (half edges, rows)
 
 
 PROGRESS_STEPS = 64.0
@@ -384,8 +389,7 @@ def progress_features(state: BuildState) -> np.ndarray:
     total = max(done, 0.0) + max(to_go, 0.0)
     share = 1.0 if total <= 0.0 else max(done, 0.0) / total
     slope = 0.0 if total <= 0.0 else rise / total
-    steps = np.array([PROGRESS_STEPS * share, PROGRESS_STEPS * slope, rise])
-    return (np.clip(np.rint(steps), -127, 127) / PROGRESS_SCALE).astype(np.float32)
+    return _stored(np.array([PROGRESS_STEPS * share, PROGRESS_STEPS * slope, rise]), PROGRESS_SCALE)
 
 
 SPAN_KINDS: dict[str, tuple[Callable[[BuildState], np.ndarray], np.ndarray]] = {
@@ -469,5 +473,5 @@ register_encoder("oi-local-progress", _oi_local_progress, replace=True)
 for _k in NARROW_HALF_WIDTHS:
     register_encoder(f"oi-local{_k}", _oi_local(_k), replace=True)
 
-__all__ = ["EncoderInput", "OrderDependentGrid", "OrderIndependentGrid", "TipCentredGrid", "grid_encoder", "progress_features",
-           "span_features"]
+__all__ = ["EncoderInput", "OrderDependentGrid", "OrderIndependentGrid", "TipCentredGrid", "grid_encoder",
+           "progress_features", "span_features"]
