@@ -9,7 +9,10 @@ alternately on it, after warm-up, and each reported as the median over repeats. 
 runs in a subprocess of its own, because the OpenMP variables only act before torch is imported:
 torch threads 1, 2 (libgomp's default spinning wait) and 2 with ``OMP_WAIT_POLICY=PASSIVE``, each
 *idle* and *loaded* — with one busy process (a child spinning a pure-Python loop, one core's worth)
-running beside it.
+running beside it.  Two more columns say how far the algorithm's arithmetic lets an update go: the
+milliseconds of the new update spent in its convolutions (their share of the profiled wall time, by
+``torch.profiler``, times the median; the same trunks on the same batch, whatever else an update
+does), and the time an update would have to take to run 3× the old path's rate (old ms / 3).
 
 **Presets** (``--only presets``).  Each preset runs for a short budget (``--steps`` environment steps
 after the replay buffer holds one batch) in a temporary directory, with the learners' ``update`` and
@@ -106,7 +109,24 @@ def update_worker(threads: int, repeats: int, warmup: int, budget_s: float) -> d
         samples.append(time.perf_counter() - t)
     return {"threads": torch.get_num_threads(), "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", "default"),
             "repeats": len(times["new"]), "sample_ms": 1e3 * statistics.median(samples),
+            "conv_share": convolution_share(learner.update, batch),
             **{f"{k}_ms": 1e3 * statistics.median(v) for k, v in times.items()}}
+
+
+def convolution_share(update: Any, batch: Any, repeats: int = 3) -> float:
+    """The share of ``update(batch)``'s wall time spent in the convolutions (forward and backward,
+    ``torch.profiler``'s self time of every operator named ``*convolution*`` over the profiled wall
+    time): the arithmetic the algorithm fixes — the same trunks on the same batch — whatever else an
+    update does."""
+    from torch.profiler import ProfilerActivity, profile
+
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        t = time.perf_counter()
+        for _ in range(repeats):
+            update(batch)
+        wall_us = 1e6 * (time.perf_counter() - t)
+    conv_us = sum(e.self_cpu_time_total for e in prof.key_averages() if "convolution" in e.key)
+    return float(min(1.0, conv_us / wall_us))
 
 
 def _busy_cpu_s() -> float:
@@ -164,7 +184,8 @@ def run_update_config(threads: int, policy: str, loaded: bool, repeats: int, war
     worker = (after.ru_utime - children.ru_utime) + (after.ru_stime - children.ru_stime)
     row: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
     row.update(load="loaded" if loaded else "idle", old_per_s=1e3 / row["old_ms"], new_per_s=1e3 / row["new_ms"],
-               ratio=row["old_ms"] / row["new_ms"], other_cores=max(0.0, (machine - worker - spinner) / wall))
+               ratio=row["old_ms"] / row["new_ms"], other_cores=max(0.0, (machine - worker - spinner) / wall),
+               conv_ms=row["conv_share"] * row["new_ms"], budget_3x_ms=row["old_ms"] / 3)
     return row
 
 
@@ -172,15 +193,16 @@ def bench_updates(repeats: int, warmup: int, budget_s: float) -> list[dict[str, 
     """Every thread configuration, idle then loaded; prints the table as it goes."""
     print(f"\n## SAC updates, {UPDATE_PRESET} sizes, batch of 64 (median of up to {repeats} repeats)\n")
     print("| load | torch threads | OMP_WAIT_POLICY | old ms | new ms | old updates/s | new updates/s | new / old "
-          "| other load (cores) |")
-    print("|---|---:|---|---:|---:|---:|---:|---:|---:|")
+          "| other load (cores) | convolutions of new (ms) | 3× is (ms) |")
+    print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     rows = []
     for loaded in (False, True):
         for threads, policy in THREAD_CONFIGS:
             r = run_update_config(threads, policy, loaded, repeats, warmup, budget_s)
             rows.append(r)
             print(f"| {r['load']} | {r['threads']} | {policy} | {r['old_ms']:.0f} | {r['new_ms']:.0f} "
-                  f"| {r['old_per_s']:.1f} | {r['new_per_s']:.1f} | {r['ratio']:.2f}× | {r['other_cores']:.2f} |",
+                  f"| {r['old_per_s']:.1f} | {r['new_per_s']:.1f} | {r['ratio']:.2f}× | {r['other_cores']:.2f} "
+                  f"| {r['conv_ms']:.0f} | {r['budget_3x_ms']:.0f} |",
                   flush=True)
     print(f"\nsampling the batch from the buffer: {statistics.median(r['sample_ms'] for r in rows):.1f} ms (median)")
     return rows
