@@ -115,6 +115,7 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     # on 16-19; gaps 13-15 put states after an arch's top with a long way down into the data
     ("exp5.3-exit", (0, 1, 2), ("episodes=360", "train_gaps=1,15", "encoder=oi-local-span"),
      "gaps1-15-span"),
+    ("exp5.3-exit", (0, 1, 2), ("episodes=360", "train_gaps=1,15", "encoder=oi-local"), "gaps1-15-local"),
 ]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 FIGURE_ROWS = ("exp5.1-exit", "exp5.2-exit", "exp5.2-exit-decentral", "exp5.3-exit", "exp5.3-exit+gaps1-12-local",
