@@ -155,6 +155,53 @@ def test_labels_with_a_budget_of_lp_solves_do_not_depend_on_the_machines_speed(m
     assert few.label(env.state).action is None and few.lp_solves == 5
 
 
+def test_an_exit_preset_run_repeats_itself_on_a_machine_1000_times_slower(tmp_path, monkeypatch) -> None:
+    """The expert-iteration presets label by LP solves (``exit_label_lp``): a run whose clock reads a
+    second later at every call — a machine 1 000× slower — plans the same labels and trains the same
+    networks as a run on this one. (With the seconds budget the slow run would find no plan at all.)"""
+    import drystone.plan.mcts
+    import drystone.plan.planner
+    import drystone.plan.search
+
+    cfg = get_preset("exp5.3-exit").with_overrides(["train_gaps=5,6", "exit_seed_plans=false", "episodes=4",
+                                                    "eval_every=0", "exit_rollouts=2",
+                                                    "exit_updates=5", "threads=1"])
+    assert cfg.exit_label_lp > 0
+    timing = ("wall_s", "iteration_s", "rollout_s", "label_s", "fit_s", "plan_s")
+
+    def run(name: str) -> tuple[ExItTrainer, list[dict[str, str]]]:
+        tr = make_trainer(cfg, tmp_path / name, tensorboard=False)
+        assert tr.run().status == "finished"
+        tr.close()
+        rows = [{k: v for k, v in r.items() if k not in timing} for r in read_csv(tmp_path / name / "train.csv")]
+        return tr, rows
+
+    fast, fast_rows = run("fast")
+    clock = iter(range(1, 10**9))
+    for module in (drystone.plan.search, drystone.plan.planner, drystone.plan.mcts):
+        monkeypatch.setattr(module.time, "perf_counter", lambda: float(next(clock)))
+    slow, slow_rows = run("slow")
+    assert fast.labels.solved > 0 and fast.labels.cache == slow.labels.cache
+    assert fast.labels.lp_solves == slow.labels.lp_solves
+    assert fast_rows == slow_rows and len(fast_rows) == 2
+    for net in ("actor", "value"):
+        a, b = getattr(fast.learner, net).state_dict(), getattr(slow.learner, net).state_dict()
+        assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a), net
+
+
+def test_a_seconds_budget_override_labels_by_seconds() -> None:
+    """Overriding a seconds budget without an LP budget switches a preset's labels to seconds; with
+    an LP budget beside it, the LP budgets stay."""
+    base = get_preset("exp5.3-exit")
+    assert base.exit_label_lp > 0 and base.exit_seed_lp > 0
+    for item in ("exit_label_budget=10", "exit_seed_budget=300"):
+        cfg = base.with_overrides([item])
+        assert cfg.exit_label_lp == 0 and cfg.exit_seed_lp == 0, item
+    cfg = base.with_overrides(["exit_label_budget=10", "exit_label_lp=100"])
+    assert cfg.exit_label_lp == 100 and cfg.exit_seed_lp == base.exit_seed_lp
+    assert base.with_overrides(["episodes=10"]).exit_label_lp == base.exit_label_lp
+
+
 def test_dataset_keeps_unique_states_and_round_trips() -> None:
     codec = GridCodec((2, 3, 3), n_actions=10, channel_scale=np.array([1.0, 1.0]))
     data = LabelledStates(codec, capacity=2)

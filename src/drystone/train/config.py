@@ -104,7 +104,9 @@ class TrainConfig:
             before the actor follows them.
         exit_rollouts: expert iteration: apprentice episodes per iteration.
         exit_updates: expert iteration: gradient steps per iteration.
-        exit_label_budget: expert iteration: planner seconds per labelled state.
+        exit_label_budget: expert iteration: planner seconds per labelled state, used when
+            ``exit_label_lp`` is 0 (overriding it, or ``exit_seed_budget``, without an LP budget sets
+            both LP budgets to 0).
         exit_seed_budget: expert iteration: planner seconds for the empty task of each gap (the first
             labels, ``exit_seed_plans``).
         exit_label_lp: expert iteration: LP solves per labelled state instead of ``exit_label_budget``
@@ -344,12 +346,18 @@ class TrainConfig:
             ConfigError: malformed item, unknown key or a value that does not parse.
         """
         cfg = self
+        keys: set[str] = set()
         for item in overrides:
             key, sep, value = item.partition("=")
             key = key.strip()
             if not sep or not key:
                 raise ConfigError(f"override {item!r} is not key=value")
             cfg = _set(cfg, key, value.strip())
+            keys.add(key)
+        if keys & _SECONDS_BUDGETS and not keys & _LP_BUDGETS:
+            # a seconds budget asked for without an LP budget: label by seconds (the LP budgets of a
+            # preset would otherwise silently win over it)
+            cfg = replace(cfg, exit_label_lp=0, exit_seed_lp=0)
         return cfg
 
 
@@ -363,6 +371,11 @@ def _build(cls: type[Any], d: dict[str, Any], prefix: str) -> Any:
     except (TypeError, ValueError) as exc:
         raise ConfigError(str(exc)) from exc
 
+
+_SECONDS_BUDGETS = {"exit_label_budget", "exit_seed_budget"}
+_LP_BUDGETS = {"exit_label_lp", "exit_seed_lp"}
+"""Overriding a seconds budget and no LP budget switches expert iteration's labels to seconds
+(``TrainConfig.with_overrides``)."""
 
 _SECTIONS: dict[str, type[Any]] = {"net": NetworkConfig, "learner": LearnerConfig, "reward": ModularReward}
 _DOTTED_ONLY = ("reward",)

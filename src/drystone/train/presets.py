@@ -262,18 +262,23 @@ EXIT_LEARNER = LearnerConfig(batch_size=64, lr=1e-3, weight_decay=1e-5, max_grad
 @_preset("quick-exit")
 def quick_exit() -> TrainConfig:
     """The ``quick`` task with expert iteration: 8 iterations of 8 sampled episodes, each visited state
-    labelled by the planner, 100 gradient steps per iteration (well under a minute on 2 CPU cores)."""
+    labelled by the planner (at most 1 500 LP solves, about 1 s on one core of the 2-core machine), 100
+    gradient steps per iteration (well under a minute on 2 CPU cores)."""
     return replace(quick_sac(), algo="exit", episodes=64, eval_every=16, checkpoint_every=32,
-                   exit_rollouts=8, exit_updates=100, exit_label_budget=1.0, learner=EXIT_LEARNER)
+                   exit_rollouts=8, exit_updates=100, exit_label_budget=1.0, exit_label_lp=1500,
+                   learner=EXIT_LEARNER)
 
 
 def _exit(base: TrainConfig, episodes: int) -> TrainConfig:
     """A -cpu preset's task and actor (no dueling head: expert iteration has no critic) trained by expert
-    iteration: 16 sampled episodes per iteration, 300 gradient steps, 5 s of planner per new state and
-    120 s for the empty task of each gap (the hardest gaps need 25 s on an idle 2-core machine)."""
+    iteration: 16 sampled episodes per iteration, 300 gradient steps, at most 7 500 LP solves of planner
+    per new state and 180 000 for the empty task of each gap (about 5 s and 120 s on one idle core of
+    the 2-core machine). The budgets are LP solves, not seconds, so that a run's labels — and with them
+    its course — do not depend on the machine's speed or load (``exit_label_lp``)."""
     return replace(base, algo="exit", episodes=episodes, total_steps=None, eval_every=episodes // 3, eval_episodes=5,
                    checkpoint_every=episodes // 3, exit_rollouts=16, exit_updates=300, exit_label_budget=5.0,
-                   exit_seed_budget=120.0, learner=EXIT_LEARNER, net=replace(base.net, dueling=False))
+                   exit_seed_budget=120.0, exit_label_lp=7500, exit_seed_lp=180000, learner=EXIT_LEARNER,
+                   net=replace(base.net, dueling=False))
 
 
 @_preset("exp5.3-exit")
