@@ -110,6 +110,7 @@ def test_demo_buffer_only_leaves_the_actor_alone(tmp_path):
     (["demos=bc", "setup=quick", "encoder=graph"], "demos need a centralized learner"),
     (["demos=sometimes"], "demos must be one of"),
     (["demos=buffer", "demo_budget=0"], "demo_budget must be > 0"),
+    (["demos=buffer", "demo_lp=-5"], "demo_lp must be >= 0"),
 ])
 def test_bad_demo_settings_are_config_errors(extra, message):
     with pytest.raises(ConfigError, match=message):

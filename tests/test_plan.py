@@ -130,6 +130,32 @@ def test_demonstrations_are_environment_transitions():
     assert trans[0].obs.shape == (14, 21, 16)
 
 
+def test_demonstrations_with_an_lp_budget_do_not_depend_on_the_machines_speed(monkeypatch):
+    """With ``lp_budget`` a gap is planned by LP solves alone: on a clock that reads a second later at
+    every call (a machine 1 000× slower) the demonstrations are those of this machine, where a
+    seconds budget finds none."""
+    import drystone.plan.mcts
+    import drystone.plan.planner
+    import drystone.plan.search
+    from drystone.plan.demos import demonstrations
+    from drystone.train.config import TrainConfig
+
+    cfg = de.make_config("exp5.3")
+    fast = list(demonstrations(cfg, gaps=[6], budget=5, lp_budget=3000))
+    assert fast and fast[-1].done
+    clock = iter(range(1, 10**9))
+    for module in (drystone.plan.search, drystone.plan.planner, drystone.plan.mcts):
+        monkeypatch.setattr(module.time, "perf_counter", lambda: float(next(clock)))
+    assert list(demonstrations(cfg, gaps=[6], budget=5)) == []
+    slow = list(demonstrations(cfg, gaps=[6], budget=5, lp_budget=3000))
+    assert [t.action for t in slow] == [t.action for t in fast]
+    assert all(np.array_equal(a.obs, b.obs) for a, b in zip(slow, fast, strict=True))
+    # a preset that plans by LP solves goes back to seconds when only demo_budget is overridden
+    base = TrainConfig(demos="both", demo_lp=15000)
+    assert base.with_overrides(["demo_budget=20"]).demo_lp == 0
+    assert base.with_overrides(["demo_budget=20", "demo_lp=100"]).demo_lp == 100
+
+
 # ------------------------------------------------------------------ the search registry
 def test_a_registered_search_plans_through_plan():
     from drystone.plan import SEARCHES, Heuristic, SearchProblem, register_search

@@ -7,6 +7,8 @@ are exactly what the environment produces (observation encoding, masks, rewards,
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
@@ -34,10 +36,11 @@ class Transition:
 
 
 def demonstrations(
-    config: EnvConfig, gaps: Iterable[int], budget: float = 30.0, seed: int = 0
+    config: EnvConfig, gaps: Iterable[int], budget: float = 30.0, seed: int = 0, lp_budget: int | None = None
 ) -> Iterator[Transition]:
-    """Plan every gap of ``gaps`` (skipping those without a plan within ``budget`` seconds) and yield the
-    transitions of each plan replayed in the environment.
+    """Plan every gap of ``gaps`` (skipping those without a plan within ``budget`` seconds, or, with
+    ``lp_budget``, within that many LP solves and no time limit: then the demonstrations do not depend
+    on the machine's speed or load) and yield the transitions of each plan replayed in the environment.
 
     Raises:
         ValueError: the configuration's layout has no gaps.
@@ -49,7 +52,8 @@ def demonstrations(
     for gap in gaps:
         task = make_gap(config.layout, gap)
         result = plan(task.structure, config.block_shapes, mode=config.mode, start_ground=task.start_ground,
-                      budget=budget, seed=seed, max_blocks=config.max_blocks)
+                      budget=budget if lp_budget is None else math.inf, seed=seed,
+                      max_blocks=config.max_blocks, lp_budget=lp_budget)
         if result.plan is None:
             continue
         obs, _ = env.reset(seed=seed, options={"task": task})

@@ -88,7 +88,10 @@ class TrainConfig:
             ``"none"``, ``"buffer"`` (the planner's transitions seed the replay buffer), ``"bc"``
             (behaviour cloning of the actor on them) or ``"both"``.
         demo_gaps: gaps ``(lo, hi)`` to plan demonstrations for (default: the task's gap range).
-        demo_budget: planner seconds per gap and seed (a gap without a plan in time is skipped).
+        demo_budget: planner seconds per gap and seed (a gap without a plan in time is skipped), used
+            when ``demo_lp`` is 0 (overriding it without ``demo_lp`` sets ``demo_lp`` to 0).
+        demo_lp: LP solves per gap and seed instead of ``demo_budget`` seconds (0: seconds): the
+            demonstrations then do not depend on the machine's speed or load.
         demo_seeds: planner seeds per gap (each seed one demonstration episode).
         bc_updates: behaviour-cloning gradient steps (``demos`` ``"bc"``/``"both"``).
         demo_share: with ``demos`` ``"buffer"``/``"both"``: the demonstrations stay in the replay buffer
@@ -169,6 +172,7 @@ class TrainConfig:
     demos: Literal["none", "buffer", "bc", "both"] = "none"
     demo_gaps: tuple[int, int] | None = None
     demo_budget: float = 10.0
+    demo_lp: int = 0
     demo_seeds: int = 1
     bc_updates: int = 500
     demo_share: float = 0.0
@@ -298,6 +302,8 @@ class TrainConfig:
                 raise ConfigError("demo_share draws batches from demonstrations in the buffer: use demos=buffer or both")
             if self.demo_budget <= 0 or self.demo_seeds < 1 or self.bc_updates < 0 or self.bc_weight < 0:
                 raise ConfigError("demo_budget must be > 0, demo_seeds >= 1, bc_updates >= 0 and bc_weight >= 0")
+            if self.demo_lp < 0:
+                raise ConfigError(f"demo_lp must be >= 0 LP solves (0: the demo_budget seconds), got {self.demo_lp}")
         elif self.bc_weight != 0:
             raise ConfigError("bc_weight needs demonstrations (demos=buffer, bc or both)")
         if self.bc_decay < 0 or self.critic_warmup < 0:
@@ -354,10 +360,11 @@ class TrainConfig:
                 raise ConfigError(f"override {item!r} is not key=value")
             cfg = _set(cfg, key, value.strip())
             keys.add(key)
-        if keys & _SECONDS_BUDGETS and not keys & _LP_BUDGETS:
-            # a seconds budget asked for without an LP budget: label by seconds (the LP budgets of a
-            # preset would otherwise silently win over it)
-            cfg = replace(cfg, exit_label_lp=0, exit_seed_lp=0)
+        for seconds, lp in _BUDGET_SWITCHES:
+            if keys & seconds and not keys & lp:
+                # a seconds budget asked for without an LP budget: plan by seconds (the LP budgets of a
+                # preset would otherwise silently win over it)
+                cfg = replace(cfg, **{name: 0 for name in lp})
         return cfg
 
 
@@ -372,10 +379,12 @@ def _build(cls: type[Any], d: dict[str, Any], prefix: str) -> Any:
         raise ConfigError(str(exc)) from exc
 
 
-_SECONDS_BUDGETS = {"exit_label_budget", "exit_seed_budget"}
-_LP_BUDGETS = {"exit_label_lp", "exit_seed_lp"}
-"""Overriding a seconds budget and no LP budget switches expert iteration's labels to seconds
-(``TrainConfig.with_overrides``)."""
+_BUDGET_SWITCHES: tuple[tuple[set[str], set[str]], ...] = (
+    ({"exit_label_budget", "exit_seed_budget"}, {"exit_label_lp", "exit_seed_lp"}),
+    ({"demo_budget"}, {"demo_lp"}),
+)
+"""Overriding a seconds budget and none of its LP budgets sets those to 0, so the planner (expert
+iteration's labels, the demonstrations) works by seconds (``TrainConfig.with_overrides``)."""
 
 _SECTIONS: dict[str, type[Any]] = {"net": NetworkConfig, "learner": LearnerConfig, "reward": ModularReward}
 _DOTTED_ONLY = ("reward",)

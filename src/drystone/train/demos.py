@@ -46,7 +46,7 @@ def plan_demonstrations(cfg: TrainConfig, gaps: Sequence[int], recorder: RunReco
     """Plan the demonstrations of a run (module docstring); one ``demos.csv`` row per gap and seed.
 
     Args:
-        cfg: the run's configuration (``demo_gaps``, ``demo_budget``, ``demo_seeds``).
+        cfg: the run's configuration (``demo_gaps``, ``demo_budget`` or ``demo_lp``, ``demo_seeds``).
         gaps: the task's gaps (used when ``cfg.demo_gaps`` is not set).
         recorder: the run's records.
         on_transition: sees every demonstrated transition as agent 0's (e.g. the replay buffer's
@@ -76,7 +76,7 @@ def plan_demonstrations(cfg: TrainConfig, gaps: Sequence[int], recorder: RunReco
             if should_stop is not None and should_stop():
                 return None
             n = 0
-            for t in demonstrations(ec, [gap], budget=cfg.demo_budget, seed=s):
+            for t in demonstrations(ec, [gap], budget=cfg.demo_budget, seed=s, lp_budget=cfg.demo_lp or None):
                 o, o2 = GridObservation(t.obs, t.mask), GridObservation(t.next_obs, t.next_mask)
                 a = GridCodec.position(t.mask, t.action)
                 pairs.append((o, a))
@@ -92,8 +92,9 @@ def plan_demonstrations(cfg: TrainConfig, gaps: Sequence[int], recorder: RunReco
         for o, a, r, o2, done in transitions:
             on_transition(0, o, a, r, o2, done)
     if not pairs:
-        raise ConfigError(f"the planner found no demonstration for gaps {lo}-{hi} within "
-                          f"demo_budget={cfg.demo_budget:g} s; raise demo_budget or set demos=none")
+        within = f"demo_lp={cfg.demo_lp} LP solves" if cfg.demo_lp else f"demo_budget={cfg.demo_budget:g} s"
+        raise ConfigError(f"the planner found no demonstration for gaps {lo}-{hi} within {within}; "
+                          f"raise {within.split('=')[0]} or set demos=none")
     return pairs
 
 
