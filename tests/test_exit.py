@@ -200,6 +200,9 @@ def test_a_seconds_budget_override_labels_by_seconds() -> None:
     cfg = base.with_overrides(["exit_label_budget=10", "exit_label_lp=100"])
     assert cfg.exit_label_lp == 100 and cfg.exit_seed_lp == base.exit_seed_lp
     assert base.with_overrides(["episodes=10"]).exit_label_lp == base.exit_label_lp
+    # exit_label_lp=0 alone is seconds too (the empty tasks' LP budget goes with it)
+    cfg = base.with_overrides(["exit_label_lp=0"])
+    assert cfg.exit_label_lp == 0 and cfg.exit_seed_lp == 0
 
 
 def test_dataset_keeps_unique_states_and_round_trips() -> None:
@@ -239,9 +242,11 @@ def test_bad_values_are_one_line_errors() -> None:
                        ("lr=inf", "lr"), ("exit_explore=1.5", "exit_explore"), ("exit_explore=nan", "exit_explore"),
                        ("exit_average=1", "exit_average"), ("exit_average=-0.1", "exit_average"),
                        ("exit_average=nan", "exit_average"), ("exit_label_lp=-1", "exit_label_lp"),
-                       ("exit_seed_lp=100", "exit_seed_lp needs exit_label_lp")]:
+                       ("exit_seed_lp=-1", "exit_seed_lp")]:
         with pytest.raises(ConfigError, match=word):
             base.with_overrides([item])
+    with pytest.raises(ConfigError, match="exit_seed_lp needs exit_label_lp"):
+        base.with_overrides(["exit_label_lp=0", "exit_seed_lp=100"])
 
 
 def test_exploration_replaces_the_apprentices_action_with_a_uniform_legal_one(tmp_path) -> None:

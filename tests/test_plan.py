@@ -277,6 +277,35 @@ def test_a_budget_of_lp_solves_gives_the_same_plan_on_a_slow_machine(monkeypatch
     assert slow.plan is not None and slow.plan.moves == free.plan.moves
 
 
+def test_plan_cli_with_an_lp_budget_writes_the_same_plan_on_a_slow_machine(tmp_path, monkeypatch, capsys):
+    """``drystone plan --lp-budget N``: no time limit unless ``--budget`` is given, the same episode
+    on a clock that reads a second later at every call, and one-line errors for bad budgets."""
+    import drystone.plan.mcts
+    import drystone.plan.planner
+    import drystone.plan.search
+    from drystone.cli import main
+
+    fast, slow = tmp_path / "fast.json", tmp_path / "slow.json"
+    assert main(["plan", "--gap", "6", "--lp-budget", "3000", "-o", str(fast)]) == 0
+    assert "LP solves" in capsys.readouterr().out
+    for module in (drystone.plan.search, drystone.plan.planner, drystone.plan.mcts):
+        monkeypatch.setattr(module.time, "perf_counter", _SlowClock())
+    assert main(["plan", "--gap", "6", "--lp-budget", "3000", "-o", str(slow)]) == 0
+    assert slow.read_bytes() == fast.read_bytes()
+    # a time limit beside it binds on the slow machine, and the message names both budgets
+    assert main(["plan", "--gap", "6", "--lp-budget", "3000", "--budget", "5", "-o", str(slow)]) == 1
+    assert "no plan within 5 s or 3000 LP solves" in capsys.readouterr().err
+    # --gaps and --closed-loop take it too
+    assert main(["plan", "--gaps", "3-4", "--lp-budget", "3000", "-o", str(tmp_path / "many")]) == 0
+    assert (tmp_path / "many" / "gap4.json").exists()
+    assert main(["plan", "--gap", "4", "--closed-loop", "--lp-budget", "3000", "-o", str(tmp_path / "cl.json")]) == 0
+    capsys.readouterr()
+    for bad, word in (("0", "--lp-budget must be a positive number of LP solves"), ("-3", "--lp-budget must be")):
+        assert main(["plan", "--gap", "6", "--lp-budget", bad, "-o", str(fast)]) == 2
+        err = capsys.readouterr().err
+        assert word in err and err.count("\n") == 1, err
+
+
 def test_a_solve_limit_is_shared_by_the_solvers_that_hold_it():
     from drystone.sim import LPBudgetExhausted, SolveLimit, Structure, StaticsSolver
 

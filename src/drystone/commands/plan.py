@@ -37,9 +37,14 @@ and writes OUT/gapN.json for every plan found (-o is then a folder); --ray plans
 the same with and without --ray (the search is deterministic for a seed while it ends within its
 budget).  Exit status 0 when every gap has a plan, 1 when some has none.
 
+--lp-budget N stops the search after N LP solves instead of --budget seconds (the planner makes
+about 1 500 a second on one core of a 2-core x86 machine): the plan then depends only on the task,
+N, the seed and the search, not on the machine's speed or load; --budget beside it adds a time limit.
+
   drystone plan --gap 10 -o out/bridge.json
   drystone plan --gap 8 --guide runs/exp5.3-sac-cpu-seed0/checkpoint.pt -o out/guided.json
   drystone plan --gaps 1-19 -o out/plans --ray --budget 120
+  drystone plan --gap 12 --lp-budget 20000 -o out/bridge12.json
 """
 
 
@@ -64,7 +69,8 @@ def _cmd_plan_gaps(args: argparse.Namespace) -> int:
         return fail(f"with --gaps, -o is a folder: {problem}")
     try:
         results = plan_gaps(args.setup, gaps, args.mode, args.budget, args.seed, args.algorithm,
-                            out_dir=args.output, use_ray=args.ray, address=args.address, temp_dir=args.ray_temp)
+                            out_dir=args.output, use_ray=args.ray, address=args.address, temp_dir=args.ray_temp,
+                            lp_budget=args.lp_budget)
     except (ValueError, RayNotInstalled) as exc:
         return fail(str(exc))
     except OSError as exc:
@@ -92,6 +98,15 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if args.gaps is not None and args.gap is not None:
         print("drystone plan: give --gap N (one plan) or --gaps LIST (several), not both", file=sys.stderr)
         return 2
+    if args.lp_budget is not None and args.lp_budget <= 0:
+        print(f"drystone plan: --lp-budget must be a positive number of LP solves, got {args.lp_budget}",
+              file=sys.stderr)
+        return 2
+    if args.budget is None:
+        args.budget = 60.0 if args.lp_budget is None else math.inf
+    elif not math.isfinite(args.budget) or args.budget <= 0:
+        print("drystone plan: --budget must be a positive number of seconds", file=sys.stderr)
+        return 2
     if args.gaps is not None:
         return _cmd_plan_gaps(args)
     if args.gap is None:
@@ -102,7 +117,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         return 2
     from drystone.envs.registration import make_config
     from drystone.game.replay import replay
-    from drystone.plan.planner import plan_gap
+    from drystone.plan.planner import budget_text, plan_gap
     from drystone.sim.episode_file import write_episode
     from drystone.tasks.layouts import gap_range, make_gap
 
@@ -114,9 +129,6 @@ def cmd_plan(args: argparse.Namespace) -> int:
     lo, hi = gap_range(cfg.layout) or (None, None)
     if lo is None or hi is None or not lo <= args.gap <= hi:
         print(f"drystone plan: --gap must be in {lo}..{hi} for setup {args.setup}", file=sys.stderr)
-        return 2
-    if not math.isfinite(args.budget) or args.budget <= 0:
-        print("drystone plan: --budget must be a positive number of seconds", file=sys.stderr)
         return 2
     try:
         opts = render_options_from(args)
@@ -177,10 +189,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
     elif args.guide_value or args.guide_rank:
         print("drystone plan: --guide-value and --guide-rank go with --guide CHECKPOINT", file=sys.stderr)
         return 2
-    result = plan_gap(args.setup, args.gap, args.mode, args.budget, args.seed, algorithm, **hooks)
+    result = plan_gap(args.setup, args.gap, args.mode, args.budget, args.seed, algorithm, **hooks,
+                      lp_budget=args.lp_budget)
     if result.episode is None:
         print(
-            f"no plan within {args.budget:.0f} s: {result.nodes} nodes, {result.lp_solves} LP solves; "
+            f"no plan within {budget_text(args.budget, args.lp_budget)}: {result.nodes} nodes, "
+            f"{result.lp_solves} LP solves; "
             f"closest approach d* = {result.best_dstar:.2f}, "
             f"largest robot force needed {result.max_robot_force:.1f}",
             file=sys.stderr,
@@ -229,7 +243,7 @@ def _closed_loop(args: argparse.Namespace, cfg: Any, perturbation: Any, opts: An
         return 2
     index = 1000 * args.gap
     r = closed_loop(env, make_gap(env.config.layout, args.gap), perturbation, index, args.budget, args.seed,
-                    args.algorithm)
+                    args.algorithm, lp_budget=args.lp_budget)
     outcome = "success" if r.success else "failure"
     line = (f"gap {args.gap} ({args.setup}, {args.mode}) closed loop, {perturbation.label()}: {outcome} "
             f"({r.event}) after {r.length} actions, {r.replaced} replaced, {r.plans} plan(s), {r.lp_solves} LP "
@@ -266,7 +280,11 @@ def add_commands(subparsers: Any) -> None:
     p.add_argument("--gaps", metavar="LIST", help="several gaps (1-19, 3,5,8-10): -o is then a folder")
     p.add_argument("--setup", default="exp5.3", help="named setup: quick, exp5.1, exp5.2, exp5.3 (default exp5.3)")
     p.add_argument("--mode", choices=("last", "any"), default="last", help="support: the last block (default) or any element")
-    p.add_argument("--budget", type=float, default=60.0, help="seconds for the whole search (default 60)")
+    p.add_argument("--budget", type=float, default=None,
+                   help="seconds for the whole search (default 60; with --lp-budget, no time limit)")
+    p.add_argument("--lp-budget", type=int, default=None, metavar="N",
+                   help="stop the search after N LP solves (with --gaps: per gap; with --closed-loop: per "
+                        "call): the plan is then the same on any machine however fast or loaded")
     p.add_argument("--seed", type=int, default=0, help="seed (the search is deterministic for a seed)")
     p.add_argument("--algorithm", default="portfolio", metavar="NAME",
                    help="a registered search: portfolio (default), beam, mcts, or one added with "

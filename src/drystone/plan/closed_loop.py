@@ -54,7 +54,8 @@ class ClosedLoopResult:
 
 
 def closed_loop(env: AssemblyEnv, task: Task, perturbation: Perturbation | None = None, episode_index: int = 0,
-                budget: float = 10.0, seed: int = 0, algorithm: str = "portfolio") -> ClosedLoopResult:
+                budget: float = 10.0, seed: int = 0, algorithm: str = "portfolio",
+                lp_budget: int | None = None) -> ClosedLoopResult:
     """Build ``task`` in ``env`` with the planner in the loop (module docstring).
 
     Args:
@@ -63,8 +64,9 @@ def closed_loop(env: AssemblyEnv, task: Task, perturbation: Perturbation | None 
         perturbation: replaced actions (forced start, noise) drawn from
             ``perturbation.generator(episode_index)``, exactly as a learner's evaluation episode of the
             same index draws them (:func:`drystone.train.evaluation.evaluate_policy`).
-        budget: planner seconds per call.
+        budget: planner seconds per call (``math.inf`` with ``lp_budget``).
         seed, algorithm: the planner's (:func:`drystone.plan.plan`).
+        lp_budget: also stop each call after this many LP solves (:func:`drystone.plan.plan`).
     """
     cfg = env.config
     rng = perturbation.generator(episode_index) if perturbation is not None and perturbation.acts else None
@@ -83,7 +85,7 @@ def closed_loop(env: AssemblyEnv, task: Task, perturbation: Perturbation | None 
             t0 = time.perf_counter()
             left = cfg.max_blocks - st.steps
             result = plan(st.structure, cfg.block_shapes, cfg.mode, st.task.start_ground, budget, seed, algorithm,
-                          max(left, 0), robot=st.robot)
+                          max(left, 0), robot=st.robot, lp_budget=lp_budget)
             seconds += time.perf_counter() - t0
             plans += 1
             lp += result.lp_solves

@@ -194,9 +194,25 @@ class GapPlan:
                 self.lp_solves, self.episode, self.message)
 
 
+def check_budgets(budget: float, lp_budget: int | None) -> None:
+    """Raise ``ValueError`` unless ``budget`` (seconds) is a positive number — or ``math.inf`` with an
+    ``lp_budget`` — and ``lp_budget`` (LP solves), when given, a positive integer."""
+    if lp_budget is not None and (isinstance(lp_budget, bool) or not isinstance(lp_budget, int) or lp_budget <= 0):
+        raise ValueError(f"the LP budget must be a positive number of LP solves, got {lp_budget}")
+    if math.isnan(budget) or budget <= 0 or (math.isinf(budget) and lp_budget is None):
+        raise ValueError(f"the budget must be a positive number of seconds, got {budget}")
+
+
+def budget_text(budget: float, lp_budget: int | None) -> str:
+    """``"60 s"``, ``"3000 LP solves"`` or ``"60 s or 3000 LP solves"``: what a search was given."""
+    parts = ([f"{budget:g} s"] if math.isfinite(budget) else []) + (
+        [f"{lp_budget} LP solves"] if lp_budget is not None else [])
+    return " or ".join(parts)
+
+
 def plan_gap(setup: str, gap: int, mode: str = "last", budget: float = 60.0, seed: int = 0,
              algorithm: Algorithm = "portfolio", *, prior: Prior | None = None, value: Value | None = None,
-             rollout_policy: bool = False, rank: Rank | None = None) -> GapPlan:
+             rollout_policy: bool = False, rank: Rank | None = None, lp_budget: int | None = None) -> GapPlan:
     """Plan one gap of a named setup and turn the plan into an episode (``drystone plan --gap``).
 
     Args:
@@ -204,11 +220,13 @@ def plan_gap(setup: str, gap: int, mode: str = "last", budget: float = 60.0, see
             ``exp5.2``, ``exp5.3``); its block types and block limit are used.
         gap: the gap in side lengths (in the setup's range).
         mode: ``"last"`` or ``"any"`` support.
-        budget: seconds for the whole search (> 0).
+        budget: seconds for the whole search (> 0; ``math.inf`` with ``lp_budget``).
         seed: the search's seed.
         algorithm: a registered search (:func:`plan`).
         prior, value, rollout_policy, rank: policy hooks for the search (:func:`plan`), e.g. of a
             :class:`~drystone.plan.guide.PolicyGuide` made for the same setup and gap.
+        lp_budget: also stop after this many LP solves (> 0; :func:`plan`): with ``budget=math.inf``
+            the plan is the same on any machine however fast or loaded.
 
     Returns:
         the :class:`GapPlan`; its episode (titled ``"SETUP, gap N: K blocks"``, source
@@ -220,17 +238,16 @@ def plan_gap(setup: str, gap: int, mode: str = "last", budget: float = 60.0, see
     from drystone.envs.registration import make_config
 
     check_gaps(setup, [gap])
-    if not math.isfinite(budget) or budget <= 0:
-        raise ValueError(f"the budget must be a positive number of seconds, got {budget}")
+    check_budgets(budget, lp_budget)
     cfg = make_config(setup)
     task = make_gap(cfg.layout, gap)
     result = plan(task.structure, cfg.block_shapes, mode=mode, start_ground=task.start_ground,  # type: ignore[arg-type]
                   budget=budget, seed=seed, algorithm=algorithm, max_blocks=cfg.max_blocks,
-                  prior=prior, value=value, rollout_policy=rollout_policy, rank=rank)
+                  prior=prior, value=value, rollout_policy=rollout_policy, rank=rank, lp_budget=lp_budget)
     best = min((a.best_dstar for a in result.attempts), default=math.nan)
     force = max((a.max_robot_force for a in result.attempts), default=0.0)
     if result.plan is None:
-        msg = (f"no plan within {budget:g} s: closest approach d* = {best:.2f}, "
+        msg = (f"no plan within {budget_text(budget, lp_budget)}: closest approach d* = {best:.2f}, "
                f"largest robot force needed {force:.1f}")
         return GapPlan(setup, gap, mode, seed, False, 0, result.nodes, result.lp_solves, result.seconds, None, msg,
                        best, force)
@@ -275,5 +292,5 @@ def plan_actions(found: Plan, env: Any) -> list[int]:
     return out
 
 
-__all__ = ["PORTFOLIO", "Algorithm", "GapPlan", "PlanResult", "check_gaps",
+__all__ = ["PORTFOLIO", "Algorithm", "GapPlan", "PlanResult", "budget_text", "check_budgets", "check_gaps",
            "move_action", "plan", "plan_actions", "plan_episode", "plan_gap", "plan_moves"]

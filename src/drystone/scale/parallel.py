@@ -8,12 +8,11 @@ machine can end elsewhere).  Ray is imported only when ``use_ray`` is true; torc
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from drystone.plan.planner import GapPlan, check_gaps, plan_gap
+from drystone.plan.planner import GapPlan, check_budgets, check_gaps, plan_gap
 from drystone.plan.registry import get_search
 from drystone.scale._ray import ray_session
 
@@ -91,12 +90,13 @@ def evaluate_checkpoint(checkpoint: Path | str, episodes: int = 10, seed: int = 
 # -------------------------------------------------------------------------------------------- planning
 def plan_gaps(setup: str, gaps: Sequence[int], mode: str = "last", budget: float = 60.0, seed: int = 0,
               algorithm: str = "portfolio", out_dir: Path | str | None = None, use_ray: bool = False,
-              address: str | None = None, num_cpus: int | None = None, temp_dir: Path | str | None = None
-              ) -> list[GapPlan]:
+              address: str | None = None, num_cpus: int | None = None, temp_dir: Path | str | None = None,
+              lp_budget: int | None = None) -> list[GapPlan]:
     """Plan every gap of ``gaps`` (:func:`drystone.plan.plan_gap` each, ``budget`` seconds per gap).
 
     Args:
-        setup, mode, budget, seed, algorithm: as :func:`drystone.plan.plan_gap` (which plans each gap).
+        setup, mode, budget, seed, algorithm, lp_budget: as :func:`drystone.plan.plan_gap` (which plans
+            each gap; with ``lp_budget`` and ``budget=math.inf`` the plans do not depend on the machines).
         gaps: gaps in side lengths (repeats dropped; planned in increasing order).
         out_dir: when given, each plan found is written (atomically, by this process) to
             ``out_dir/gapN.json`` as a ``drystone.episode/1`` file.
@@ -105,7 +105,7 @@ def plan_gaps(setup: str, gaps: Sequence[int], mode: str = "last", budget: float
 
     Returns:
         one :class:`GapPlan` per gap, in increasing gap order; equal (:meth:`GapPlan.key`) serially and on
-        Ray when every search ends within its budget.
+        Ray when every search ends within its seconds (always with an LP budget alone).
 
     Raises:
         ValueError: as :func:`drystone.plan.plan_gap`, checked for every gap before anything runs.
@@ -113,15 +113,15 @@ def plan_gaps(setup: str, gaps: Sequence[int], mode: str = "last", budget: float
     """
     chosen = sorted(set(gaps))
     check_gaps(setup, chosen)
-    if not math.isfinite(budget) or budget <= 0:
-        raise ValueError(f"the budget must be a positive number of seconds, got {budget}")
+    check_budgets(budget, lp_budget)
     get_search(algorithm)  # an unknown search fails before Ray starts
     if use_ray:
         with ray_session(address, num_cpus, temp_dir) as ray:
             task = ray.remote(num_cpus=1)(plan_gap)
-            results: list[GapPlan] = ray.get([task.remote(setup, g, mode, budget, seed, algorithm) for g in chosen])
+            results: list[GapPlan] = ray.get([task.remote(setup, g, mode, budget, seed, algorithm, lp_budget=lp_budget)
+                                              for g in chosen])
     else:
-        results = [plan_gap(setup, g, mode, budget, seed, algorithm) for g in chosen]
+        results = [plan_gap(setup, g, mode, budget, seed, algorithm, lp_budget=lp_budget) for g in chosen]
     if out_dir is not None:
         from drystone.sim.episode_file import write_episode
 

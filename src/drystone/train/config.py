@@ -352,14 +352,18 @@ class TrainConfig:
             ConfigError: malformed item, unknown key or a value that does not parse.
         """
         cfg = self
-        keys: set[str] = set()
+        pairs: list[tuple[str, str]] = []
         for item in overrides:
             key, sep, value = item.partition("=")
             key = key.strip()
             if not sep or not key:
                 raise ConfigError(f"override {item!r} is not key=value")
-            cfg = _set(cfg, key, value.strip())
-            keys.add(key)
+            pairs.append((key, value.strip()))
+        keys = {key for key, _ in pairs}
+        for key, value in pairs:
+            if key == "exit_label_lp" and value.isdigit() and int(value) == 0 and "exit_seed_lp" not in keys:
+                cfg = replace(cfg, exit_seed_lp=0)  # back to seconds: both LP budgets go together
+            cfg = _set(cfg, key, value)
         for seconds, lp in _BUDGET_SWITCHES:
             if keys & seconds and not keys & lp:
                 # a seconds budget asked for without an LP budget: plan by seconds (the LP budgets of a
