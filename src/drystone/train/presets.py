@@ -285,7 +285,7 @@ def _exit(base: TrainConfig, episodes: int) -> TrainConfig:
 @_preset("exp5.3-exit")
 def exp53_exit() -> TrainConfig:
     """Exp 5.3 (30 × 20, μ 0.7, gaps 1–19) with expert iteration on 2 CPU cores: the -cpu actor (16
-    channels, 3+1 convs, 2×64 FC); 384 episodes (24 iterations; 17.5–22 min per seed on the 2-core
+    channels, 3+1 convs, 2×64 FC); 384 episodes (24 iterations; 12–19 min per seed on the 2-core
     machine with one or two other runs beside it, planning included; docs/results.md)."""
     return _exit(exp53_sac_cpu(), 384)
 
