@@ -227,6 +227,43 @@ def test_robustness_sweep_writes_and_resumes(run_dir: Path, tmp_path: Path, caps
     assert json.loads((tmp_path / "r" / "results.json").read_text())["cells"] == json.loads(before)["cells"]
     assert main(["robustness", "--planner", "--setup", "quick", "--kind", "wobble", "--out", str(tmp_path / "x")]) == 2
     assert "--kind wobble" in capsys.readouterr().err
+    budgets = [a if a != "2" or argv[i - 1] != "--planner-budget" else "3" for i, a in enumerate(argv)]
+    assert main(budgets) == 2  # the planner's cells were made with 2 s a call: refused, nothing overwritten
+    assert "holds planner cells made with a budget of 2.0 s" in capsys.readouterr().err
+    assert json.loads((tmp_path / "r" / "results.json").read_text())["cells"] == json.loads(before)["cells"]
+
+
+def test_a_planner_sweep_with_an_lp_budget_is_the_same_on_a_slow_machine(tmp_path: Path, monkeypatch,
+                                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    """``--planner-lp N``: every planner call stops after N LP solves and has no time limit, so on a
+    clock that reads a second later at every call the cells (and recorded episodes) are this machine's."""
+    import drystone.plan.mcts
+    import drystone.plan.planner
+    import drystone.plan.search
+    from drystone.cli import main
+
+    def argv(out: Path) -> list[str]:
+        return ["robustness", "--planner", "--setup", "exp5.3", "--gaps", "5,6", "--kind", "noise", "--levels",
+                "0.3", "--episodes", "2", "--planner-lp", "3000", "--record", "all", "--out", str(out)]
+
+    assert main(argv(tmp_path / "fast")) == 0
+    capsys.readouterr()
+    for module in (drystone.plan.search, drystone.plan.planner, drystone.plan.mcts):
+        monkeypatch.setattr(module.time, "perf_counter", lambda c=iter(range(1, 10**9)): float(next(c)))
+    assert main(argv(tmp_path / "slow")) == 0
+    capsys.readouterr()
+    fast, slow = (json.loads((tmp_path / d / "results.json").read_text()) for d in ("fast", "slow"))
+    assert fast["planner_lp"] == 3000 and fast["planner_budget"] is None
+    assert [c["success"] for c in fast["cells"]] == [c["success"] for c in slow["cells"]]
+    assert sum(fast["cells"][0]["success"].values()) > 0
+    names = sorted(p.name for p in (tmp_path / "fast" / "episodes").rglob("*.json"))
+    assert names and names == sorted(p.name for p in (tmp_path / "slow" / "episodes").rglob("*.json"))
+    for name in names:
+        a = json.loads(next((tmp_path / "fast" / "episodes").rglob(name)).read_text())
+        b = json.loads(next((tmp_path / "slow" / "episodes").rglob(name)).read_text())
+        assert a["actions"] == b["actions"], name
+    assert main(argv(tmp_path / "bad")[:-4] + ["--planner-lp", "0", "--out", str(tmp_path / "bad")]) == 2
+    assert "--planner-lp must be a positive number of LP solves" in capsys.readouterr().err
 
 
 def test_plan_closed_loop_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

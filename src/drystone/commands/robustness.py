@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import sys
 from pathlib import Path
@@ -15,7 +16,8 @@ Sweep one perturbation over levels for several agents and tabulate their success
 
 --agent NAME=RUN[,RUN...]  a learner: its runs (checkpoints or run directories, one per training seed);
                            repeatable.  --planner adds the closed-loop planner (plans, executes, and
-                           replans whenever an action was replaced; --planner-budget seconds per call).
+                           replans whenever an action was replaced; --planner-budget seconds per call,
+                           or --planner-lp N LP solves per call: then the same on any machine).
 --kind K --levels L        the perturbation and its levels:
                              forced        the first K actions are random feasible ones (levels 0,1,2,3)
                              noise         each later action random with probability ε (0,0.05,0.1,0.2)
@@ -100,7 +102,11 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             gaps = parse_seeds(args.gaps)
         except ValueError:
             return fail(f"--gaps {args.gaps!r}: write N, LO-HI or a comma-separated list")
-    if args.episodes < 1 or args.planner_budget <= 0:
+    if args.planner_lp is not None and args.planner_lp <= 0:
+        return fail(f"--planner-lp must be a positive number of LP solves, got {args.planner_lp}")
+    if args.planner_budget is None:
+        args.planner_budget = 10.0 if args.planner_lp is None else math.inf
+    if args.episodes < 1 or not args.planner_budget > 0:
         return fail("--episodes must be >= 1 and --planner-budget > 0")
     stop = {"now": False}
 
@@ -121,7 +127,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     try:
         doc = sweep(agents, args.kind, levels, out, setup=args.setup, gaps=gaps, episodes=args.episodes,
                     seed=args.seed, planner_budget=args.planner_budget, record=args.record, on_cell=on_cell,
-                    should_stop=lambda: stop["now"])
+                    should_stop=lambda: stop["now"], planner_lp=args.planner_lp)
     except (ValueError, FileNotFoundError) as exc:
         return fail(str(exc))
     finally:
@@ -158,7 +164,10 @@ def add_commands(subparsers: Any) -> None:
     p.add_argument("--gaps", metavar="LIST", help="gaps (default all of the setup)")
     p.add_argument("--episodes", type=int, default=10, help="greedy episodes per gap and level (default 10)")
     p.add_argument("--seed", type=int, default=0, help="perturbation seed (default 0)")
-    p.add_argument("--planner-budget", type=float, default=10.0, help="seconds per planner call (default 10)")
+    p.add_argument("--planner-budget", type=float, default=None,
+                   help="seconds per planner call (default 10; with --planner-lp, no time limit)")
+    p.add_argument("--planner-lp", type=int, default=None, metavar="N",
+                   help="LP solves per planner call: the planner's cells are then the same on any machine")
     p.add_argument("--record", choices=("none", "failures", "all"), default="failures",
                    help="episodes written to OUT/episodes/ (default the failures)")
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="results folder")

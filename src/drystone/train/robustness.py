@@ -171,12 +171,15 @@ def evaluate_checkpoint(checkpoint: Path | str | Policy, perturbation: Perturbat
 def evaluate_planner(setup: str, perturbation: Perturbation, gaps: Sequence[int], episodes: int = 10,
                      budget: float = 10.0, seed: int = 0, mode: str = "last", record: Record = "none",
                      record_dir: Path | str | None = None, agent: str = "planner",
-                     on_episode: Callable[[int, int, bool], None] | None = None) -> CellResult:
+                     on_episode: Callable[[int, int, bool], None] | None = None,
+                     lp_budget: int | None = None) -> CellResult:
     """The closed-loop planner's success per gap under ``perturbation`` (:func:`drystone.plan.closed_loop.closed_loop`,
     ``budget`` seconds per planner call), on the centralized game of ``setup``.
 
     Args:
         on_episode: called after each episode with ``(gap, i, success)`` (progress).
+        lp_budget: also stop each planner call after this many LP solves (with ``budget=math.inf``
+            the cell does not depend on the machine's speed or load).
     """
     from drystone.envs.registration import make_config
     from drystone.plan.closed_loop import closed_loop
@@ -193,7 +196,7 @@ def evaluate_planner(setup: str, perturbation: Perturbation, gaps: Sequence[int]
         wins = 0
         task = make_gap(env.config.layout, g)
         for i in range(episodes):
-            r = closed_loop(env, task, perturbation, 1000 * g + i, budget, seed)
+            r = closed_loop(env, task, perturbation, 1000 * g + i, budget, seed, lp_budget=lp_budget)
             wins += r.success
             if folder is not None and (record == "all" or (record == "failures" and not r.success)) and r.steps:
                 name = f"{agent}-gap{g}-ep{i}-{'success' if r.success else 'failure'}.json"
@@ -249,7 +252,7 @@ def level_perturbation(kind: str, level: float, seed: int) -> Perturbation:
 def sweep(agents: Sequence[Agent], kind: str, levels: Sequence[float], out: Path | str, *, setup: str | None = None,
           gaps: Sequence[int] | None = None, episodes: int = 10, seed: int = 0, planner_budget: float = 10.0,
           record: Record = "failures", on_cell: Callable[[str, str, float, CellResult], None] | None = None,
-          should_stop: Callable[[], bool] | None = None) -> dict[str, Any]:
+          should_stop: Callable[[], bool] | None = None, planner_lp: int | None = None) -> dict[str, Any]:
     """Evaluate every agent's every run at every level; cells already in ``out/results.json`` are kept
     (a stopped sweep resumes where it stopped); the file is rewritten atomically after every cell.
 
@@ -261,7 +264,9 @@ def sweep(agents: Sequence[Agent], kind: str, levels: Sequence[float], out: Path
         setup: the planner's setup (default the first checkpoint's).
         gaps: the gaps (default every gap of the setup).
         episodes: episodes per gap and cell (greedy policies).
-        planner_budget: seconds per planner call.
+        planner_budget: seconds per planner call (``math.inf`` with ``planner_lp``).
+        planner_lp: LP solves per planner call (``None``: seconds only): the planner's cells then do not
+            depend on the machine's speed or load.
 
     Returns:
         the results document: ``{"kind", "levels", "gaps", "episodes", "seed", "cells": [{"agent",
@@ -274,6 +279,11 @@ def sweep(agents: Sequence[Agent], kind: str, levels: Sequence[float], out: Path
     if doc and (doc.get("kind") != kind or doc.get("episodes") != episodes or doc.get("seed") != seed):
         raise ValueError(f"{path} holds a sweep of {doc.get('kind')} with {doc.get('episodes')} episodes and seed "
                          f"{doc.get('seed')}; choose another --out or the same settings")
+    seconds = planner_budget if math.isfinite(planner_budget) else None  # (JSON has no infinity)
+    if doc and any(c.get("run") == "planner" for c in doc.get("cells", [])) and (
+            doc.get("planner_budget", seconds) != seconds or doc.get("planner_lp") != planner_lp):
+        raise ValueError(f"{path} holds planner cells made with a budget of {doc.get('planner_budget')} s and "
+                         f"{doc.get('planner_lp')} LP solves per call; choose another --out or the same budgets")
     if setup is None or gaps is None:
         first = next((c for a in agents for c in a.checkpoints), None)
         if first is not None:
@@ -293,7 +303,8 @@ def sweep(agents: Sequence[Agent], kind: str, levels: Sequence[float], out: Path
     cells: list[dict[str, Any]] = list(doc.get("cells", []))
     done = {(c["agent"], c["run"], float(c["level"])) for c in cells}
     doc = {"kind": kind, "label": KINDS[kind], "levels": [float(v) for v in levels], "setup": setup,
-           "gaps": list(gaps), "episodes": episodes, "seed": seed, "planner_budget": planner_budget, "cells": cells}
+           "gaps": list(gaps), "episodes": episodes, "seed": seed, "planner_budget": seconds,
+           "planner_lp": planner_lp, "cells": cells}
     for level in levels:
         perturbation = level_perturbation(kind, level, seed)
         for agent in agents:
@@ -306,7 +317,7 @@ def sweep(agents: Sequence[Agent], kind: str, levels: Sequence[float], out: Path
                 if agent.planner:
                     assert setup is not None
                     cell = evaluate_planner(setup, perturbation, gaps, episodes, planner_budget, seed, record=record,
-                                            record_dir=rec_dir, agent=agent.name)
+                                            record_dir=rec_dir, agent=agent.name, lp_budget=planner_lp)
                 else:
                     cell = evaluate_checkpoint(run, perturbation, gaps, episodes, seed=seed, record=record,
                                                record_dir=rec_dir, agent=f"{agent.name}-{Path(run).name}")
