@@ -47,6 +47,8 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
     # and half of every batch drawn from the demonstrations (symmetric sampling)
     ("exp5.3-sac-cpu", (0, 1, 2), ("total_steps=1500", "eval_every=0", "demos=both", "critic_warmup=500",
                                    "bc_weight=20", "target_entropy=0.5", "demo_share=0.5"), "demos-both-bc20-half"),
+    # the preset of the row above (stop 32): its demonstrations planned by LP solves (demo_lp), not seconds
+    ("exp5.3-sac-demos", (0, 1, 2), (), ""),
     ("exp5.2-exit", (0,), (), ""),
     # the thesis's failed experiment: decentralized robots, here trained on the planner's joint plans
     ("exp5.2-exit-decentral", (0, 1, 2), (), ""),
@@ -117,9 +119,15 @@ GRID: list[tuple[str, tuple[int, ...], tuple[str, ...], str]] = [
      "gaps1-15-span"),
     ("exp5.3-exit", (0, 1, 2), ("episodes=360", "train_gaps=1,15", "encoder=oi-local"), "gaps1-15-local"),
 ]
+# The presets label by LP solves since stop 32 (exit_label_lp; the untagged rows above were rerun so); the
+# probes (tagged rows) were run before, labelled by seconds: ``exit_label_lp=0`` keeps that configuration
+# (the label10/label30 rows' seconds budgets switch to seconds by themselves). Their course depended on the
+# machine's load, so a rerun of them is a new sample, not a repeat.
+GRID = [(p, s, o if not t or "-exit" not in p or any(x.startswith("exit_label_budget=") for x in o)
+         else (*o, "exit_label_lp=0"), t) for p, s, o, t in GRID]
 FIGURE = ("learning-exit", "learning from search: final greedy policy")
 FIGURE_ROWS = ("exp5.1-exit", "exp5.2-exit", "exp5.2-exit-decentral", "exp5.3-exit", "exp5.3-exit+gaps1-12-local",
-               "exp5.3-exit+gaps1-12-local-lift8", "exp5.3-sac-cpu+demos-both-bc20-half")
+               "exp5.3-exit+gaps1-12-local-lift8", "exp5.3-sac-demos")
 """The rows the figure shows: each setup's learner, the best generalisation probes (trained on gaps 1-12) and
 SAC after cloning (the ``exp5.3-sac-demos`` preset); every row is in the tables."""
 

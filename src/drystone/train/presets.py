@@ -230,10 +230,11 @@ def exp53_sac_demos() -> TrainConfig:
     plan cloned into the actor and kept in the replay buffer (``demos=both``), half of every batch drawn
     from the demonstrations (``demo_share=0.5``, symmetric sampling), the critics fitted for 500 updates
     before the actor moves, a cloning term of weight 20 after every update and a target entropy of 0.5;
-    1 500 environment steps. Each gap is planned with at most 15 000 LP solves (``demo_lp``; about 10
-    s on one idle core of the 2-core machine), so the demonstrations do not depend on its load.  Measured on the 2-core machine (3 seeds, docs/results.md): 9 min per seed
-    beside another run, planning included; no gap bucket of the greedy policy ends below the clone's
-    (gaps 11–19: 78/56/89 % → 89/89/100 %)."""
+    1 500 environment steps. Each gap is planned with at most 15 000 LP solves (``demo_lp``; about 10 s
+    on one idle core of the 2-core machine), so the demonstrations do not depend on its load. Measured
+    on the 2-core machine (3 seeds, docs/results.md): 7.5–8.5 min per seed beside another run, planning
+    included; no gap bucket of the greedy policy ends below the clone's, and every seed's greedy policy
+    bridges all 19 gaps (gaps 11–19: 78/89/89 % → 100 %)."""
     return replace(exp53_sac_cpu(), total_steps=1500, eval_every=0, demos="both", demo_share=0.5, demo_lp=15000,
                    critic_warmup=500, bc_weight=20.0, learner=replace(exp53_sac_cpu().learner, target_entropy=0.5))
 
