@@ -115,3 +115,22 @@ def crash_stop_resume(cfg, out, crash_at: int = 7, stop_at: int = 10) -> tuple[i
     result = tr.run()
     tr.close()
     return after_crash, after_stop, result
+
+
+class SlowClock:
+    """``time.perf_counter`` of a machine 1 000× slower: every reading is 1 s later than the last."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        self.now += 1.0
+        return self.now
+
+
+def slow_clock(monkeypatch) -> None:  # noqa: ANN001 - pytest's MonkeyPatch
+    """From now on the whole process reads the clock of a machine 1 000× slower (:class:`SlowClock`);
+    the planner (``drystone.plan``) reads ``time.perf_counter``, so its seconds budgets end at once."""
+    import time
+
+    monkeypatch.setattr(time, "perf_counter", SlowClock())

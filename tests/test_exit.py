@@ -12,6 +12,7 @@ import torch
 
 pytest.importorskip("torch")
 
+from conftest import slow_clock  # noqa: E402
 from drystone.agents import ExItBatch, ExpertIteration, GridCodec, GridObservation, LearnerConfig  # noqa: E402
 from drystone.agents.codecs import Observations  # noqa: E402
 from drystone.envs import AssemblyEnv, AssemblyParallelEnv, make_config  # noqa: E402
@@ -136,18 +137,13 @@ def test_planner_labels_a_mid_episode_state_and_the_states_of_its_plan() -> None
 def test_labels_with_a_budget_of_lp_solves_do_not_depend_on_the_machines_speed(monkeypatch) -> None:
     """``exit_label_lp``: on a machine 1 000× slower (every clock reading a second later) a 2 s label
     finds no plan, a label of N LP solves the same plan as on this one."""
-    import drystone.plan.mcts
-    import drystone.plan.planner
-    import drystone.plan.search
 
     env = AssemblyEnv(make_config("exp5.3"))
     env.reset(options={"gap": 6})
     assert env.state is not None
     fast = PlannerLabels(env, budget=2.0, algorithm="portfolio", seed=0, lp_budget=3000).label(env.state)
     assert fast.action is not None
-    clock = iter(range(1, 10**9))
-    for module in (drystone.plan.search, drystone.plan.planner, drystone.plan.mcts):
-        monkeypatch.setattr(module.time, "perf_counter", lambda: float(next(clock)))
+    slow_clock(monkeypatch)
     assert PlannerLabels(env, budget=2.0, algorithm="portfolio", seed=0).label(env.state).action is None
     slow = PlannerLabels(env, budget=2.0, algorithm="portfolio", seed=0, lp_budget=3000)
     assert slow.label(env.state) == fast
@@ -159,9 +155,6 @@ def test_an_exit_preset_run_repeats_itself_on_a_machine_1000_times_slower(tmp_pa
     """The expert-iteration presets label by LP solves (``exit_label_lp``): a run whose clock reads a
     second later at every call — a machine 1 000× slower — plans the same labels and trains the same
     networks as a run on this one. (With the seconds budget the slow run would find no plan at all.)"""
-    import drystone.plan.mcts
-    import drystone.plan.planner
-    import drystone.plan.search
 
     cfg = get_preset("exp5.3-exit").with_overrides(["train_gaps=5,6", "exit_seed_plans=false", "episodes=4",
                                                     "eval_every=0", "exit_rollouts=2",
@@ -177,9 +170,7 @@ def test_an_exit_preset_run_repeats_itself_on_a_machine_1000_times_slower(tmp_pa
         return tr, rows
 
     fast, fast_rows = run("fast")
-    clock = iter(range(1, 10**9))
-    for module in (drystone.plan.search, drystone.plan.planner, drystone.plan.mcts):
-        monkeypatch.setattr(module.time, "perf_counter", lambda: float(next(clock)))
+    slow_clock(monkeypatch)
     slow, slow_rows = run("slow")
     assert fast.labels.solved > 0 and fast.labels.cache == slow.labels.cache
     assert fast.labels.lp_solves == slow.labels.lp_solves

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import drystone.envs as de
+from conftest import slow_clock
 from drystone.game.replay import replay
 from drystone.plan import MCTS, BeamSearch, Expander, Plan, plan, plan_actions, plan_episode
 from drystone.sim import catalogue
@@ -134,18 +135,13 @@ def test_demonstrations_with_an_lp_budget_do_not_depend_on_the_machines_speed(mo
     """With ``lp_budget`` a gap is planned by LP solves alone: on a clock that reads a second later at
     every call (a machine 1 000× slower) the demonstrations are those of this machine, where a
     seconds budget finds none."""
-    import drystone.plan.mcts
-    import drystone.plan.planner
-    import drystone.plan.search
     from drystone.plan.demos import demonstrations
     from drystone.train.config import TrainConfig
 
     cfg = de.make_config("exp5.3")
     fast = list(demonstrations(cfg, gaps=[6], budget=5, lp_budget=3000))
     assert fast and fast[-1].done
-    clock = iter(range(1, 10**9))
-    for module in (drystone.plan.search, drystone.plan.planner, drystone.plan.mcts):
-        monkeypatch.setattr(module.time, "perf_counter", lambda: float(next(clock)))
+    slow_clock(monkeypatch)
     assert list(demonstrations(cfg, gaps=[6], budget=5)) == []
     slow = list(demonstrations(cfg, gaps=[6], budget=5, lp_budget=3000))
     assert [t.action for t in slow] == [t.action for t in fast]
@@ -239,25 +235,11 @@ def test_a_rank_hook_orders_the_children() -> None:
     assert first[0].move == favourite and len(first) == 2
 
 
-class _SlowClock:
-    """``time.perf_counter`` of a machine 1 000× slower: every reading is 1 s later than the last."""
-
-    def __init__(self) -> None:
-        self.now = 0.0
-
-    def __call__(self) -> float:
-        self.now += 1.0
-        return self.now
-
-
 def test_a_budget_of_lp_solves_gives_the_same_plan_on_a_slow_machine(monkeypatch):
     """``lp_budget``: the search ends by LP solves, not seconds, so a machine's speed cannot change its
     plan — a fake clock that makes every reading a second later ends a 30 s search at once, not this."""
     import math
 
-    import drystone.plan.mcts
-    import drystone.plan.planner
-    import drystone.plan.search
 
     cfg = de.make_config("exp5.3")
     task = cfg.layout.make(12)
@@ -270,8 +252,7 @@ def test_a_budget_of_lp_solves_gives_the_same_plan_on_a_slow_machine(monkeypatch
     assert exact.plan is not None and exact.plan.moves == free.plan.moves and exact.lp_solves == need
     short = plan(*args, budget=math.inf, lp_budget=need // 2, **kw)
     assert short.plan is None and short.lp_solves == need // 2  # never a solve more than the budget
-    for module in (drystone.plan.search, drystone.plan.planner, drystone.plan.mcts):
-        monkeypatch.setattr(module.time, "perf_counter", _SlowClock())
+    slow_clock(monkeypatch)
     assert plan(*args, budget=30, **kw).plan is None  # seconds: the slow machine finds nothing
     slow = plan(*args, budget=math.inf, lp_budget=need, **kw)
     assert slow.plan is not None and slow.plan.moves == free.plan.moves
@@ -280,16 +261,12 @@ def test_a_budget_of_lp_solves_gives_the_same_plan_on_a_slow_machine(monkeypatch
 def test_plan_cli_with_an_lp_budget_writes_the_same_plan_on_a_slow_machine(tmp_path, monkeypatch, capsys):
     """``drystone plan --lp-budget N``: no time limit unless ``--budget`` is given, the same episode
     on a clock that reads a second later at every call, and one-line errors for bad budgets."""
-    import drystone.plan.mcts
-    import drystone.plan.planner
-    import drystone.plan.search
     from drystone.cli import main
 
     fast, slow = tmp_path / "fast.json", tmp_path / "slow.json"
     assert main(["plan", "--gap", "6", "--lp-budget", "3000", "-o", str(fast)]) == 0
     assert "LP solves" in capsys.readouterr().out
-    for module in (drystone.plan.search, drystone.plan.planner, drystone.plan.mcts):
-        monkeypatch.setattr(module.time, "perf_counter", _SlowClock())
+    slow_clock(monkeypatch)
     assert main(["plan", "--gap", "6", "--lp-budget", "3000", "-o", str(slow)]) == 0
     assert slow.read_bytes() == fast.read_bytes()
     # a time limit beside it binds on the slow machine, and the message names both budgets

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import slow_clock
 from drystone.envs import AssemblyEnv, make_config
 from drystone.game import replay
 from drystone.game.perturb import Perturbation, feasible_mask, recorded_episode
@@ -237,9 +238,6 @@ def test_a_planner_sweep_with_an_lp_budget_is_the_same_on_a_slow_machine(tmp_pat
                                                                           capsys: pytest.CaptureFixture[str]) -> None:
     """``--planner-lp N``: every planner call stops after N LP solves and has no time limit, so on a
     clock that reads a second later at every call the cells (and recorded episodes) are this machine's."""
-    import drystone.plan.mcts
-    import drystone.plan.planner
-    import drystone.plan.search
     from drystone.cli import main
 
     def argv(out: Path) -> list[str]:
@@ -248,8 +246,7 @@ def test_a_planner_sweep_with_an_lp_budget_is_the_same_on_a_slow_machine(tmp_pat
 
     assert main(argv(tmp_path / "fast")) == 0
     capsys.readouterr()
-    for module in (drystone.plan.search, drystone.plan.planner, drystone.plan.mcts):
-        monkeypatch.setattr(module.time, "perf_counter", lambda c=iter(range(1, 10**9)): float(next(c)))
+    slow_clock(monkeypatch)
     assert main(argv(tmp_path / "slow")) == 0
     capsys.readouterr()
     fast, slow = (json.loads((tmp_path / d / "results.json").read_text()) for d in ("fast", "slow"))
