@@ -79,6 +79,18 @@ def test_demos_seed_the_buffer_and_clone_the_actor(tmp_path):
     assert trainer.agents[0].buffer.added == n + result.env_steps
 
 
+def test_an_lp_budget_too_small_for_any_demonstration_names_it(tmp_path):
+    """With ``demo_lp`` the planner gets that many LP solves per gap; when no gap is planned the error
+    names the budget to raise."""
+    from drystone.train.config import ConfigError
+
+    trainer = Trainer(tiny("demos=buffer", "demo_lp=1", "total_steps=5", "eval_every=0"), tmp_path / "run",
+                      tensorboard=False)
+    with pytest.raises(ConfigError, match=r"within demo_lp=1 LP solves; raise demo_lp or set demos=none"):
+        trainer.run()
+    trainer.close()
+
+
 def test_ctrl_c_while_planning_demos_leaves_a_resumable_checkpoint(tmp_path):
     cfg = tiny("demos=both", "bc_updates=10", "total_steps=10", "eval_every=0")
     trainer = Trainer(cfg, tmp_path / "run", tensorboard=False)

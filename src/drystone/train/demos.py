@@ -92,9 +92,9 @@ def plan_demonstrations(cfg: TrainConfig, gaps: Sequence[int], recorder: RunReco
         for o, a, r, o2, done in transitions:
             on_transition(0, o, a, r, o2, done)
     if not pairs:
-        within = f"demo_lp={cfg.demo_lp} LP solves" if cfg.demo_lp else f"demo_budget={cfg.demo_budget:g} s"
-        raise ConfigError(f"the planner found no demonstration for gaps {lo}-{hi} within {within}; "
-                          f"raise {within.split('=')[0]} or set demos=none")
+        key, within = ("demo_lp", f"{cfg.demo_lp} LP solves") if cfg.demo_lp else ("demo_budget", f"{cfg.demo_budget:g} s")
+        raise ConfigError(f"the planner found no demonstration for gaps {lo}-{hi} within {key}={within}; "
+                          f"raise {key} or set demos=none")
     return pairs
 
 
