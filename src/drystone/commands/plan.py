@@ -103,7 +103,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 2
     if args.budget is None:
-        args.budget = 60.0 if args.lp_budget is None else math.inf
+        from drystone.plan.planner import time_limit
+
+        args.budget = time_limit(60.0, args.lp_budget)
     elif not math.isfinite(args.budget) or args.budget <= 0:
         print("drystone plan: --budget must be a positive number of seconds", file=sys.stderr)
         return 2

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import signal
 import sys
 from pathlib import Path
@@ -105,7 +104,9 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     if args.planner_lp is not None and args.planner_lp <= 0:
         return fail(f"--planner-lp must be a positive number of LP solves, got {args.planner_lp}")
     if args.planner_budget is None:
-        args.planner_budget = 10.0 if args.planner_lp is None else math.inf
+        from drystone.plan.planner import time_limit
+
+        args.planner_budget = time_limit(10.0, args.planner_lp)
     if args.episodes < 1 or not args.planner_budget > 0:
         return fail("--episodes must be >= 1 and --planner-budget > 0")
     stop = {"now": False}

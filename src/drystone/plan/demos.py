@@ -7,8 +7,6 @@ are exactly what the environment produces (observation encoding, masks, rewards,
 
 from __future__ import annotations
 
-import math
-
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
@@ -16,7 +14,7 @@ import numpy as np
 
 from drystone.envs.central import AssemblyEnv
 from drystone.envs.core import EnvConfig
-from drystone.plan.planner import plan, plan_actions
+from drystone.plan.planner import plan, plan_actions, time_limit
 from drystone.tasks.layouts import gap_range, make_gap
 
 
@@ -52,7 +50,7 @@ def demonstrations(
     for gap in gaps:
         task = make_gap(config.layout, gap)
         result = plan(task.structure, config.block_shapes, mode=config.mode, start_ground=task.start_ground,
-                      budget=budget if lp_budget is None else math.inf, seed=seed,
+                      budget=time_limit(budget, lp_budget), seed=seed,
                       max_blocks=config.max_blocks, lp_budget=lp_budget)
         if result.plan is None:
             continue

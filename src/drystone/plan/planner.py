@@ -203,6 +203,12 @@ def check_budgets(budget: float, lp_budget: int | None) -> None:
         raise ValueError(f"the budget must be a positive number of seconds, got {budget}")
 
 
+def time_limit(seconds: float, lp_budget: int | None) -> float:
+    """The seconds to give :func:`plan`: ``seconds`` without an LP budget, ``math.inf`` with one (an LP
+    budget alone ends the search, so its result does not depend on the machine's speed or load)."""
+    return seconds if lp_budget is None else math.inf
+
+
 def budget_text(budget: float, lp_budget: int | None) -> str:
     """``"60 s"``, ``"3000 LP solves"`` or ``"60 s or 3000 LP solves"``: what a search was given."""
     parts = ([f"{budget:g} s"] if math.isfinite(budget) else []) + (
@@ -293,4 +299,4 @@ def plan_actions(found: Plan, env: Any) -> list[int]:
 
 
 __all__ = ["PORTFOLIO", "Algorithm", "GapPlan", "PlanResult", "budget_text", "check_budgets", "check_gaps",
-           "move_action", "plan", "plan_actions", "plan_episode", "plan_gap", "plan_moves"]
+           "move_action", "plan", "plan_actions", "plan_episode", "plan_gap", "plan_moves", "time_limit"]

@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 import multiprocessing
 import random
 import signal
@@ -66,7 +65,7 @@ from drystone.agents.exit import ExItBatch, ExpertIteration
 from drystone.envs.central import AssemblyEnv
 from drystone.envs.parallel import AssemblyParallelEnv
 from drystone.game import BuildState, apply, next_robot
-from drystone.plan.planner import move_action, plan_moves
+from drystone.plan.planner import move_action, plan_moves, time_limit
 from drystone.plan.search import Move
 from drystone.sim.atomic import write_atomic
 from drystone.sim.episode import Action
@@ -166,8 +165,8 @@ class PlannerLabels:
 
     def _plan_args(self, state: BuildState) -> tuple[Any, ...]:
         cfg = self.env.config
-        seconds = self.budget if self.lp_budget is None else math.inf  # (LP solves alone end the search)
-        return (state.structure, cfg.block_shapes, cfg.mode, state.task.start_ground, seconds, self.seed,
+        return (state.structure, cfg.block_shapes, cfg.mode, state.task.start_ground,
+                time_limit(self.budget, self.lp_budget), self.seed,
                 self.algorithm, max(cfg.max_blocks - state.steps, 0), state.robot, self.lp_budget)
 
     def _budget(self) -> tuple[float, int | None]:
